@@ -1,0 +1,37 @@
+# Every target creates .venv (Python 3.12) first if it is missing; `setup` is quick when nothing changed.
+PYTHON ?= python3.12
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export MUJOCO_GL ?= egl
+export HF_HUB_OFFLINE ?= 1
+
+.PHONY: setup test lint format demo bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml envs/pyproject.toml Makefile
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,bench]' -e 'envs[lerobot]'
+	touch $(STAMP)
+
+test: setup
+	$(BIN)/python -m pytest -q -ra tests
+
+lint: setup
+	$(BIN)/ruff check src envs/src tests benchmarks examples
+	$(BIN)/ruff format --check src envs/src tests benchmarks examples
+
+format: setup
+	$(BIN)/ruff format src envs/src tests benchmarks examples
+	$(BIN)/ruff check --fix src envs/src tests benchmarks examples
+
+demo: setup
+	$(BIN)/python examples/demo.py
+
+bench: setup
+	$(BIN)/python benchmarks/run_benchmark.py --profile $(or $(PROFILE),cpu)
+
+clean:
+	rm -rf $(VENV) outputs

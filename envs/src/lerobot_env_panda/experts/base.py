@@ -1,0 +1,122 @@
+"""Waypoint-table experts: one named phase per row, interpolated in between, solved by IK.
+
+A phase says how many control steps it lasts, where the grip site should be at its end (a
+function of the privileged sim state and of the pose the phase starts from, evaluated when the
+phase begins, so later phases correct for how the object actually sits in the hand) and the
+gripper command to reach. Positions follow a smoothstep (zero velocity at both ends), the yaw
+the same profile, the gripper a linear ramp. Each step's pose goes through :class:`ArmIK`,
+warm-started at the previous solution, which keeps the joint trajectory smooth.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_env_panda.kinematics import ArmIK, down_rotation
+from lerobot_env_panda.panda_env import HOME_QPOS, PandaEnv
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Grip-site target: position (m, world) and yaw about the vertical (rad)."""
+
+    pos: np.ndarray
+    yaw: float
+
+    def moved(self, dx: float = 0.0, dy: float = 0.0, dz: float = 0.0) -> Pose:
+        return Pose(self.pos + np.array([dx, dy, dz]), self.yaw)
+
+
+# A path maps progress s in [0, 1] (already smoothed) to a pose, for moves that are not straight.
+Path = Callable[[float], Pose]
+# target(state, start) -> end pose or path; `state` is PandaEnv.privileged_state() plus "grip_pos".
+Target = Callable[[dict[str, np.ndarray], Pose], "Pose | Path"]
+
+
+@dataclass(frozen=True)
+class Phase:
+    name: str
+    steps: int
+    target: Target
+    gripper: float  # command at the end of the phase: 1 open, 0 closed
+
+
+def hold(state: dict[str, np.ndarray], start: Pose) -> Pose:
+    """Target that stays where the phase starts."""
+    return start
+
+
+def nearest_yaw(yaw: float, reference: float, period: float) -> float:
+    """The angle equal to ``yaw`` modulo ``period`` that is closest to ``reference``."""
+    return float(reference + (yaw - reference + period / 2) % period - period / 2)
+
+
+def smoothstep(t: float) -> float:
+    return t * t * (3.0 - 2.0 * t)
+
+
+class WaypointExpert:
+    """Callable ``expert(obs) -> action`` that plays a list of phases on one env.
+
+    Build it right after ``env.reset``; it reads the env's privileged state, not ``obs``.
+    After the last phase it keeps sending the final action.
+    """
+
+    def __init__(self, env: PandaEnv, phases: list[Phase]) -> None:
+        self.env = env
+        self.phases = phases
+        self.ik = ArmIK(env.model, rest_qpos=HOME_QPOS)
+        self.q = env.agent_pos()[:7].astype(float)
+        pos, rot = self.ik.site_pose(self.q)
+        self.pose = Pose(pos, float(np.arctan2(rot[1, 0], rot[0, 0])))
+        self.gripper = float(env.agent_pos()[7] > 0.5)
+        self._index = -1
+        self._step = 0
+        self._start = self.pose
+        self._end: Pose | Path = self.pose
+        self._grip_start = self.gripper
+
+    @property
+    def phase(self) -> str:
+        """Name of the phase being played ("done" after the last one)."""
+        return self.phases[self._index].name if 0 <= self._index < len(self.phases) else "done"
+
+    def __call__(self, obs: object = None) -> np.ndarray:
+        if self._index < 0 or self._step >= self.phases[self._index].steps:
+            self._begin_next_phase()
+        if self._index < len(self.phases):
+            phase = self.phases[self._index]
+            self._step += 1
+            t = self._step / phase.steps
+            s = smoothstep(t)
+            if isinstance(self._end, Pose):
+                pos = self._start.pos + s * (self._end.pos - self._start.pos)
+                yaw = self._start.yaw + s * (self._end.yaw - self._start.yaw)
+                self.pose = Pose(pos, yaw)
+            else:
+                self.pose = self._end(s)
+            self.gripper = self._grip_start + t * (phase.gripper - self._grip_start)
+            self.q = self.ik.solve(self.q, self.pose.pos, down_rotation(self.pose.yaw))
+        return np.append(self.q, self.gripper).astype(np.float32)
+
+    def _begin_next_phase(self) -> None:
+        self._index += 1
+        self._step = 0
+        if self._index >= len(self.phases):
+            return
+        phase = self.phases[self._index]
+        state = self.env.privileged_state()
+        state["grip_pos"] = self.env.data.site_xpos[self.ik.site].copy()
+        self._start = self.pose
+        end = phase.target(state, self.pose)
+        if isinstance(end, Pose):
+            end = Pose(end.pos, nearest_yaw(end.yaw, self._start.yaw, 2 * np.pi))
+        self._end = end
+        self._grip_start = self.gripper
+        logger.debug("phase %s starts at %s", phase.name, np.round(self._start.pos, 3))

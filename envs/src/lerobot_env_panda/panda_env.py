@@ -1,0 +1,214 @@
+"""``PandaEnv``: a Franka Panda on a table, one task, the Gymnasium and LeRobot env contract.
+
+## Action space
+
+``Box(-inf, inf, (8,), float32)``: absolute targets for the joint position actuators.
+
+| Index | Meaning                                   | Unit        | MJCF name                     |
+|-------|-------------------------------------------|-------------|-------------------------------|
+| 0-6   | arm joint position targets 1..7           | rad         | ``robot:panda0_joint1..7``    |
+| 7     | gripper command, 0 = closed, 1 = open     | [0, 1]      | both finger actuators         |
+
+Arm targets outside the joint ranges are clipped to them (the stock actuator ranges are wider
+than the joint ranges) and the gripper command is clipped to [0, 1]; each finger actuator gets
+``0.04 * g`` metres. A non-finite action or one of the wrong shape raises ``ValueError``.
+The bounds of the space are infinite because of this clipping; ``joint_limits`` holds the ranges.
+
+## Observation space (``obs_type``)
+
+| Key                       | ``obs_type`` with it                 | Shape / dtype           |
+|---------------------------|--------------------------------------|-------------------------|
+| ``agent_pos``             | all                                  | (8,) float32            |
+| ``environment_state``     | ``state``, ``pixels_state``          | (task dim,) float32     |
+| ``pixels/<camera>``       | ``pixels_agent_pos``, ``pixels_state``| (H, W, 3) uint8         |
+
+``agent_pos`` = the 7 arm joint positions (rad) and the gripper opening (0 = closed, 1 = fully
+open, 8 cm). ``environment_state`` is documented by each task's ``env_state_names``.
+
+## Parameters
+
+| Parameter            | Type            | Default               | Description                                    |
+|----------------------|-----------------|-----------------------|------------------------------------------------|
+| task                 | str             | ``"StackCubes-v0"``   | one of ``TASKS``                               |
+| obs_type             | str             | ``"pixels_agent_pos"``| one of ``OBS_TYPES``                           |
+| render_mode          | str or None     | ``"rgb_array"``       | ``render()`` returns the cameras side by side |
+| observation_width    | int             | 128                   | camera image width (pixels)                    |
+| observation_height   | int             | 128                   | camera image height (pixels)                   |
+| cameras              | tuple[str, ...] | ``("top", "front")``  | cameras in ``pixels`` (subset of ``CAMERAS``)  |
+
+The control rate is ``CONTROL_HZ`` (20 Hz: 25 physics steps of 2 ms), also in
+``metadata["render_fps"]``. Rendering has shadows and reflections off (5x faster on a CPU) and the
+OpenGL context is created on the first render, so forkserver vector envs can build the env.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS, FINGER_JOINTS, FINGER_MAX, build_model
+from lerobot_env_panda.tasks import TASKS, make_task
+
+logger = logging.getLogger(__name__)
+
+OBS_TYPES = ("pixels_agent_pos", "state", "pixels_state")
+CONTROL_HZ = 20
+PHYSICS_STEPS_PER_CONTROL = 25  # x 2 ms timestep = 50 ms
+HOME_QPOS = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 0.0, 0.0])  # hand above the table, fingers down
+ACTION_DIM = 8
+
+
+class PandaEnv(gym.Env):
+    """A Franka Panda table-top task (see the module docstring for spaces and parameters)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
+
+    def __init__(
+        self,
+        task: str = "StackCubes-v0",
+        obs_type: str = "pixels_agent_pos",
+        render_mode: str | None = "rgb_array",
+        observation_width: int = 128,
+        observation_height: int = 128,
+        cameras: tuple[str, ...] = CAMERAS,
+    ) -> None:
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"`obs_type` {obs_type!r} is unknown; choose one of {OBS_TYPES}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"`render_mode` {render_mode!r} is not supported; use 'rgb_array' or None")
+        unknown = [cam for cam in cameras if cam not in CAMERAS]
+        if unknown or not cameras:
+            raise ValueError(f"`cameras` {tuple(cameras)} must be a non-empty subset of {CAMERAS}")
+        if observation_width < 8 or observation_height < 8:
+            raise ValueError(
+                f"`observation_width`x`observation_height` ({observation_width}x{observation_height}) "
+                "must be at least 8x8"
+            )
+        self._task = make_task(task)
+        self.task = task
+        self.task_description = self._task.instruction
+        self.obs_type = obs_type
+        self.render_mode = render_mode
+        self.cameras = tuple(cameras)
+        self.observation_width = observation_width
+        self.observation_height = observation_height
+
+        self.model = build_model(self._task.objects_xml())
+        self.data = mujoco.MjData(self.model)
+        self._task.bind(self.model)
+        self._arm_qpos = np.array([self.model.joint(name).qposadr[0] for name in ARM_JOINTS])
+        self._finger_qpos = np.array([self.model.joint(name).qposadr[0] for name in FINGER_JOINTS])
+        self.joint_limits = np.array([self.model.joint(name).range for name in ARM_JOINTS])
+        self._renderer: mujoco.Renderer | None = None
+        self._frames: dict[str, np.ndarray] = {}
+        self._achieved = dict.fromkeys(self._task.subtasks, False)
+
+        self.action_space = gym.spaces.Box(-np.inf, np.inf, shape=(ACTION_DIM,), dtype=np.float32)
+        self.observation_space = self._make_observation_space()
+
+    # ----------------------------------------------------------------------------- spaces
+    def _make_observation_space(self) -> gym.spaces.Dict:
+        spaces: dict[str, gym.Space] = {
+            "agent_pos": gym.spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float32),
+        }
+        if self.obs_type in ("state", "pixels_state"):
+            dim = self._task.env_state_dim
+            spaces["environment_state"] = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
+        if self.obs_type in ("pixels_agent_pos", "pixels_state"):
+            shape = (self.observation_height, self.observation_width, 3)
+            spaces["pixels"] = gym.spaces.Dict(
+                {cam: gym.spaces.Box(0, 255, shape=shape, dtype=np.uint8) for cam in self.cameras}
+            )
+        return gym.spaces.Dict(spaces)
+
+    # ----------------------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._arm_qpos] = HOME_QPOS
+        self.data.qpos[self._finger_qpos] = FINGER_MAX
+        self.data.ctrl[:7] = HOME_QPOS
+        self.data.ctrl[7:9] = FINGER_MAX
+        self._task.randomize(self.model, self.data, self.np_random)
+        mujoco.mj_forward(self.model, self.data)
+        self._achieved = dict.fromkeys(self._task.subtasks, False)
+        return self._observation(), self._info(self._update_subtasks())
+
+    def step(self, action: np.ndarray):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (ACTION_DIM,):
+            raise ValueError(f"Action dimension mismatch. Expected ({ACTION_DIM},), found {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"`action` must be finite, found {action.tolist()}")
+        self.data.ctrl[:7] = np.clip(action[:7], self.joint_limits[:, 0], self.joint_limits[:, 1])
+        self.data.ctrl[7:9] = FINGER_MAX * np.clip(action[7], 0.0, 1.0)
+        mujoco.mj_step(self.model, self.data, nstep=PHYSICS_STEPS_PER_CONTROL)
+        success = self._update_subtasks()
+        reward = float(sum(self._achieved.values()))
+        return self._observation(), reward, success, False, self._info(success)
+
+    def render(self) -> np.ndarray | None:
+        """The cameras side by side at observation size (reuses this step's frames if rendered)."""
+        if self.render_mode is None:
+            return None
+        if not self._frames:
+            self._frames = self._render_cameras()
+        return np.concatenate([self._frames[cam] for cam in self.cameras], axis=1)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ----------------------------------------------------------------------------- state
+    def agent_pos(self) -> np.ndarray:
+        """The 7 arm joint positions (rad) and the gripper opening in [0, 1]."""
+        opening = self.data.qpos[self._finger_qpos].sum() / (2 * FINGER_MAX)
+        return np.append(self.data.qpos[self._arm_qpos], opening).astype(np.float32)
+
+    def privileged_state(self) -> dict[str, np.ndarray]:
+        """Named object poses from the simulator, for scripted experts (not an observation)."""
+        return self._task.privileged_state(self.model, self.data)
+
+    @property
+    def subtask_names(self) -> tuple[str, ...]:
+        return self._task.subtasks
+
+    def _update_subtasks(self) -> bool:
+        current = self._task.evaluate(self.model, self.data)
+        for name, value in current.items():
+            self._achieved[name] |= value
+        return bool(current[self._task.subtasks[-1]])
+
+    def _info(self, success: bool) -> dict[str, Any]:
+        return {"is_success": success, "subtasks": dict(self._achieved)}
+
+    def _observation(self) -> dict[str, Any]:
+        self._frames = {}
+        obs: dict[str, Any] = {"agent_pos": self.agent_pos()}
+        if "environment_state" in self.observation_space.spaces:
+            state = self._task.environment_state(self.model, self.data)
+            obs["environment_state"] = state.astype(np.float32)
+        if "pixels" in self.observation_space.spaces:
+            self._frames = self._render_cameras()
+            obs["pixels"] = dict(self._frames)
+        return obs
+
+    def _render_cameras(self) -> dict[str, np.ndarray]:
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.observation_height, self.observation_width)
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+            logger.debug("created a %dx%d renderer", self.observation_width, self.observation_height)
+        frames = {}
+        for cam in self.cameras:
+            self._renderer.update_scene(self.data, camera=cam)
+            frames[cam] = self._renderer.render().copy()
+        return frames
+
+
+__all__ = ["PandaEnv", "TASKS", "OBS_TYPES", "CONTROL_HZ"]

@@ -1,0 +1,98 @@
+"""What a task plugs into :class:`~lerobot_env_panda.panda_env.PandaEnv`.
+
+A task owns its objects (an MJCF fragment), their randomization on reset, the success
+predicates (named subtasks, judged from the simulator state only) and the layout of the
+``environment_state`` observation. It never touches the robot.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import mujoco
+import numpy as np
+
+from lerobot_env_panda.scene import FINGER_BODIES
+
+# Objects are placed in this box (metres, robot base frame) unless a task says otherwise.
+WORKSPACE_X = (0.38, 0.62)
+WORKSPACE_Y = (-0.22, 0.22)
+
+
+class Task(abc.ABC):
+    """One manipulation task.
+
+    Subclasses set the class attributes and implement the abstract methods. ``bind`` is
+    called once with the compiled model; ``randomize`` on every reset (before
+    ``mj_forward``); ``evaluate`` after every control step.
+    """
+
+    name: str
+    instruction: str
+    subtasks: tuple[str, ...]
+    env_state_names: tuple[str, ...]
+
+    @property
+    def env_state_dim(self) -> int:
+        return len(self.env_state_names)
+
+    @abc.abstractmethod
+    def objects_xml(self) -> str:
+        """MJCF bodies of the task's objects, inserted in the scene's ``<worldbody>``."""
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        """Cache ids from the compiled model (the default caches the finger bodies)."""
+        self.model = model
+        self._left_finger, self._right_finger = (model.body(name).id for name in FINGER_BODIES)
+
+    @abc.abstractmethod
+    def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        """Place the objects for a new episode; may edit ``model.body_pos``/``body_quat`` of static bodies."""
+
+    @abc.abstractmethod
+    def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, bool]:
+        """Return the current value of each subtask predicate (keys: ``subtasks``)."""
+
+    @abc.abstractmethod
+    def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """Return the object state vector, laid out as ``env_state_names``."""
+
+    @abc.abstractmethod
+    def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
+        """Return the named object poses a scripted expert plans from."""
+
+    def fingers_touching(self, data: mujoco.MjData, body_ids: set[int]) -> tuple[bool, bool]:
+        """Whether the left and the right finger each touch one of ``body_ids``."""
+        pairs = self.model.geom_bodyid[data.contact.geom[: data.ncon]]  # (ncon, 2) body ids
+        touches = np.isin(pairs, list(body_ids)).any(axis=1)
+        left = bool((touches & (pairs == self._left_finger).any(axis=1)).any())
+        right = bool((touches & (pairs == self._right_finger).any(axis=1)).any())
+        return left, right
+
+
+def yaw_quat(yaw: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a rotation by ``yaw`` about +z."""
+    return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+
+
+def quat_yaw(quat: np.ndarray) -> float:
+    """Yaw (rotation about +z) of the x axis of the frame ``quat`` (w, x, y, z)."""
+    w, x, y, z = quat
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def sample_separated(
+    rng: np.random.Generator,
+    n: int,
+    min_dist: float,
+    x_range: tuple[float, float] = WORKSPACE_X,
+    y_range: tuple[float, float] = WORKSPACE_Y,
+    max_tries: int = 1000,
+) -> np.ndarray:
+    """Sample ``n`` xy points in the box, pairwise at least ``min_dist`` apart (rejection sampling)."""
+    for _ in range(max_tries):
+        points = np.column_stack([rng.uniform(*x_range, size=n), rng.uniform(*y_range, size=n)])
+        gaps = np.linalg.norm(points[:, None] - points[None], axis=-1) + np.eye(n) * 1e9
+        if gaps.min() >= min_dist:
+            return points
+    raise RuntimeError(f"could not place {n} objects {min_dist} m apart in {x_range} x {y_range}")

@@ -1,0 +1,106 @@
+"""``StackCubes-v0``: pick the red cube and stack it on the green one.
+
+Objects: a red 4 cm cube (100 g) and a green 5 cm cube (200 g), both free bodies, placed at
+least 12 cm apart in the workspace with a random yaw in [-pi/4, pi/4].
+
+Subtasks (judged from the simulator state):
+
+- ``cube_grasped``: both fingers touch the red cube and it is lifted 1 cm off the table.
+- ``cube_stacked``: the red cube rests on the green one (centres within 1.5 cm horizontally,
+  bottom face on the top face within 1 cm), neither finger touches it, and both cubes have
+  been still (< 2 cm/s) for ``STABLE_STEPS`` consecutive control steps.
+
+``environment_state`` (14): red cube position (3, m) and quaternion (4, w x y z), green cube
+position (3) and quaternion (4).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from lerobot_env_panda.tasks.base import Task, sample_separated, yaw_quat
+
+PICK_HALF = 0.02
+BASE_HALF = 0.025
+STABLE_STEPS = 5  # 0.25 s at 20 Hz
+STILL_SPEED = 0.02  # m/s
+
+_OBJECTS = f"""
+<body name="cube_pick" pos="0.5 0.1 {PICK_HALF}">
+  <freejoint name="cube_pick"/>
+  <geom name="cube_pick" class="object" type="box" size="{PICK_HALF} {PICK_HALF} {PICK_HALF}"
+        mass="0.1" rgba="0.85 0.15 0.15 1"/>
+</body>
+<body name="cube_base" pos="0.5 -0.1 {BASE_HALF}">
+  <freejoint name="cube_base"/>
+  <geom name="cube_base" class="object" type="box" size="{BASE_HALF} {BASE_HALF} {BASE_HALF}"
+        mass="0.2" rgba="0.2 0.65 0.25 1"/>
+</body>
+"""
+
+
+class StackCubes(Task):
+    name = "StackCubes-v0"
+    instruction = "Pick up the red cube and stack it on top of the green cube."
+    subtasks = ("cube_grasped", "cube_stacked")
+    env_state_names = (
+        *(f"red_cube_pos_{a}" for a in "xyz"),
+        *(f"red_cube_quat_{a}" for a in "wxyz"),
+        *(f"green_cube_pos_{a}" for a in "xyz"),
+        *(f"green_cube_quat_{a}" for a in "wxyz"),
+    )
+
+    def objects_xml(self) -> str:
+        return _OBJECTS
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        super().bind(model)
+        self._pick = model.body("cube_pick").id
+        self._base = model.body("cube_base").id
+        self._pick_q = model.joint("cube_pick").qposadr[0]
+        self._base_q = model.joint("cube_base").qposadr[0]
+        self._pick_v = model.joint("cube_pick").dofadr[0]
+        self._base_v = model.joint("cube_base").dofadr[0]
+        self._still_steps = 0
+
+    def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        (pick_xy, base_xy) = sample_separated(rng, 2, min_dist=0.12)
+        pick_yaw, base_yaw = rng.uniform(-np.pi / 4, np.pi / 4, size=2)
+        data.qpos[self._pick_q : self._pick_q + 7] = [*pick_xy, PICK_HALF, *yaw_quat(pick_yaw)]
+        data.qpos[self._base_q : self._base_q + 7] = [*base_xy, BASE_HALF, *yaw_quat(base_yaw)]
+        self._still_steps = 0
+
+    def is_on_top(self, data: mujoco.MjData) -> bool:
+        """The red cube's bottom face lies on the green cube's top face, centred within 1.5 cm."""
+        pick, base = data.xpos[self._pick], data.xpos[self._base]
+        centred = np.linalg.norm(pick[:2] - base[:2]) < 0.015
+        resting = abs(pick[2] - PICK_HALF - (base[2] + BASE_HALF)) < 0.01
+        return bool(centred and resting)
+
+    def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, bool]:
+        left, right = self.fingers_touching(data, {self._pick})
+        lifted = data.xpos[self._pick][2] > PICK_HALF + 0.01
+        speeds = [
+            np.linalg.norm(data.qvel[self._pick_v : self._pick_v + 3]),
+            np.linalg.norm(data.qvel[self._base_v : self._base_v + 3]),
+        ]
+        settled = self.is_on_top(data) and not (left or right) and max(speeds) < STILL_SPEED
+        self._still_steps = self._still_steps + 1 if settled else 0
+        return {
+            "cube_grasped": bool(left and right and lifted),
+            "cube_stacked": self._still_steps >= STABLE_STEPS,
+        }
+
+    def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        return np.concatenate(
+            [data.qpos[self._pick_q : self._pick_q + 7], data.qpos[self._base_q : self._base_q + 7]]
+        )
+
+    def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
+        return {
+            "pick_pos": data.xpos[self._pick].copy(),
+            "pick_quat": data.xquat[self._pick].copy(),
+            "base_pos": data.xpos[self._base].copy(),
+            "base_quat": data.xquat[self._base].copy(),
+        }
