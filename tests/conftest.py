@@ -81,9 +81,17 @@ def write_tiny_dataset(root: Path, episodes: int = 4, frames: int = 24) -> Path:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     features = {
-        "observation.images.top": {"dtype": "image", "shape": (32, 32, 3), "names": ["height", "width", "channel"]},
+        "observation.images.top": {
+            "dtype": "image",
+            "shape": (32, 32, 3),
+            "names": ["height", "width", "channel"],
+        },
         "observation.state": {"dtype": "float32", "shape": (8,), "names": [f"q{i}" for i in range(8)]},
-        "observation.environment_state": {"dtype": "float32", "shape": (6,), "names": [f"e{i}" for i in range(6)]},
+        "observation.environment_state": {
+            "dtype": "float32",
+            "shape": (6,),
+            "names": [f"e{i}" for i in range(6)],
+        },
         "action": {"dtype": "float32", "shape": (8,), "names": [f"q{i}" for i in range(8)]},
     }
     dataset = LeRobotDataset.create("local/qil_tiny", fps=10, features=features, root=root, use_videos=False)
@@ -119,10 +127,17 @@ def run_cli(args: list[str], cwd: Path, timeout: int = 600) -> subprocess.Comple
     """Run a console script of this venv (lerobot-train, lerobot-eval, ...) and fail with its output."""
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled"}
     result = subprocess.run(
-        [str(VENV_BIN / args[0]), *args[1:]], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+        [str(VENV_BIN / args[0]), *args[1:]],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
     )
     if result.returncode != 0:
-        raise AssertionError(f"{args[0]} failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
+        raise AssertionError(
+            f"{args[0]} failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-6000:]}"
+        )
     return result
 
 
@@ -130,7 +145,7 @@ def run_cli(args: list[str], cwd: Path, timeout: int = 600) -> subprocess.Comple
 def trained_checkpoint(tiny_dataset, tmp_path_factory) -> Path:
     """A real `lerobot-train --policy.type=qil` run on the tiny dataset; returns its last checkpoint dir."""
     out = tmp_path_factory.mktemp("train") / "run"
-    run_cli(
+    result = run_cli(
         [
             "lerobot-train",
             "--policy.type=qil",
@@ -148,4 +163,5 @@ def trained_checkpoint(tiny_dataset, tmp_path_factory) -> Path:
         ],
         cwd=out.parent,
     )
+    (out / "train.log").write_text(result.stdout + result.stderr)
     return out / "checkpoints" / "last" / "pretrained_model"

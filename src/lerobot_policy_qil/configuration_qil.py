@@ -132,7 +132,13 @@ class QILConfig(ACTConfig):
             raise ValueError(f"`codebook_size` ({self.codebook_size}) must be >= 2.")
         if not 0.0 < self.ema_decay < 1.0:
             raise ValueError(f"`ema_decay` ({self.ema_decay}) must be in (0, 1).")
-        for name in ("quantization_weight", "kl_weight", "prior_weight", "style_kl_weight", "dead_code_threshold"):
+        for name in (
+            "quantization_weight",
+            "kl_weight",
+            "prior_weight",
+            "style_kl_weight",
+            "dead_code_threshold",
+        ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"`{name}` ({value}) must be a finite number >= 0.")

@@ -1,0 +1,51 @@
+"""QILConfig: registration, defaults, and config-time errors for impossible combinations."""
+
+import pytest
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.act.configuration_act import ACTConfig
+
+from lerobot_policy_qil import QILConfig
+
+
+def test_registered_as_qil_and_built_on_act():
+    config = QILConfig()
+    assert config.type == "qil"
+    assert isinstance(config, ACTConfig)
+    assert PreTrainedConfig.get_choice_class("qil") is QILConfig
+
+
+def test_offline_friendly_defaults():
+    config = QILConfig()
+    assert config.pretrained_backbone_weights is None  # no ImageNet download on a fresh machine
+    assert config.kl_weight == 0.0
+    assert config.num_codes == config.codebook_size
+
+
+def test_fsq_codebook_size_is_product_of_levels():
+    assert QILConfig(quantizer="fsq", latent_dim=3, fsq_levels=[4, 5, 6]).num_codes == 120
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"codebook_size": 1}, "`codebook_size` (1) must be >= 2"),
+        ({"quantizer": "fsq", "latent_dim": 32, "fsq_levels": [8, 5, 5, 5]}, "`latent_dim` is 32"),
+        ({"quantizer": "fsq", "latent_dim": 2, "fsq_levels": [8, 1]}, "`fsq_levels` must be >= 2"),
+        ({"n_action_steps": 120, "chunk_size": 100}, "`n_action_steps`"),
+        ({"quantizer": "kmeans"}, "`quantizer` must be one of ['vq', 'ema', 'fsq']"),
+        ({"latent_source": "zeros"}, "`latent_source` must be one of"),
+        ({"style": "language"}, "`style` must be one of"),
+        ({"reconstruction_loss": "huber"}, "`reconstruction_loss` must be one of"),
+        ({"latent_source": "prior", "prior_weight": 0.0}, "`prior_weight` is 0"),
+        ({"quantization_weight": -1.0}, "`quantization_weight` (-1.0) must be a finite number >= 0"),
+        ({"kl_weight": float("nan")}, "`kl_weight`"),
+        ({"ema_decay": 1.0}, "`ema_decay` (1.0) must be in (0, 1)"),
+        ({"use_vae": False}, "`use_vae` must be True"),
+        ({"style": "task", "style_dim": 0}, "`style_dim` (0) must be >= 1"),
+        ({"tasks": ["a", "a"]}, "`tasks` must not repeat"),
+    ],
+)
+def test_invalid_combinations_fail_at_config_time(fields, message):
+    with pytest.raises((ValueError, NotImplementedError)) as error:
+        QILConfig(**fields)
+    assert message in str(error.value)
