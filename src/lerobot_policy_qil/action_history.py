@@ -80,8 +80,6 @@ class ActionHistory:
 
     def chunk(self, pad: Tensor) -> Tensor:
         """pad: (B, A), fills the steps before the episode started. Returns (B, length, A), oldest first."""
-        have = (
-            0 if self._actions is None or self._actions.shape[0] != pad.shape[0] else self._actions.shape[1]
-        )
+        have = 0 if self._actions is None or self._actions.shape[0] != pad.shape[0] else self._actions.shape[1]
         padding = pad[:, None].expand(-1, self.length - have, -1)
         return padding if have == 0 else torch.cat([padding, self._actions], dim=1)

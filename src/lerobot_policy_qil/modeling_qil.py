@@ -6,7 +6,6 @@ prior head's cross-entropy. Inference takes z_q from the recent executed actions
 prior head, per `config.latent_source`. Action queue, temporal ensembling and optimizer groups are ACT's.
 """
 
-from collections import deque
 
 import torch
 import torch.nn.functional as F  # noqa: N812
@@ -36,9 +35,7 @@ class QILPolicy(ACTPolicy):
         config.validate_features()
         if config.style == "task" and not config.tasks:
             if dataset_meta is None:
-                raise ValueError(
-                    "`style='task'` needs `tasks` (the task strings) or a dataset to read them from."
-                )
+                raise ValueError("`style='task'` needs `tasks` (the task strings) or a dataset to read them from.")
             config.tasks = [str(t) for t in dataset_meta.tasks.index]
         self.config = config
         # Module names mirror ACT's `model.backbone` so ACTPolicy.get_optim_params finds the backbone.
@@ -92,18 +89,10 @@ class QILPolicy(ACTPolicy):
         actions_hat = self.model.decode(encoder_out, encoder_pos, latent)  # (B, chunk, A)
 
         valid = ~is_pad.unsqueeze(-1)  # (B, chunk, 1)
-        err = (
-            (actions_hat - actions).abs()
-            if self.config.reconstruction_loss == "l1"
-            else (actions_hat - actions) ** 2
-        )
+        err = (actions_hat - actions).abs() if self.config.reconstruction_loss == "l1" else (actions_hat - actions) ** 2
         reconstruction = (err * valid).sum() / (valid.sum() * err.shape[-1]).clamp_min(1)
         prior = F.cross_entropy(self.model.prior_logits(encoder_out), quantized.indices.detach())
-        loss = (
-            reconstruction
-            + self.config.quantization_weight * quantized.loss
-            + self.config.prior_weight * prior
-        )
+        loss = reconstruction + self.config.quantization_weight * quantized.loss + self.config.prior_weight * prior
         loss_dict = {
             "reconstruction_loss": reconstruction.item(),
             "quantization_loss": quantized.loss.item(),

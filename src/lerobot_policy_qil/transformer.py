@@ -84,12 +84,8 @@ class QILTransformer(nn.Module):
         """Task strings (B,) -> (B, style_dim) learned task embeddings."""
         unknown = sorted(set(tasks) - set(self.config.tasks))
         if unknown:
-            raise ValueError(
-                f"task(s) {unknown} unknown to this policy; it was trained on {self.config.tasks}."
-            )
-        index = torch.tensor(
-            [self.config.tasks.index(t) for t in tasks], device=self.task_embed.weight.device
-        )
+            raise ValueError(f"task(s) {unknown} unknown to this policy; it was trained on {self.config.tasks}.")
+        index = torch.tensor([self.config.tasks.index(t) for t in tasks], device=self.task_embed.weight.device)
         return self.task_embed(index)
 
     def decode(self, encoder_out: Tensor, encoder_pos: Tensor, latent: Tensor) -> Tensor:

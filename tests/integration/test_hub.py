@@ -37,9 +37,7 @@ class RecordingHfApi:
 
 
 @pytest.mark.slow
-def test_push_to_hub_uploads_what_from_pretrained_reads(
-    trained_checkpoint, tiny_dataset, tmp_path, monkeypatch
-):
+def test_push_to_hub_uploads_what_from_pretrained_reads(trained_checkpoint, tiny_dataset, tmp_path, monkeypatch):
     import lerobot.policies.pretrained as pretrained_module
     import lerobot.utils.hub as hub_module
 
@@ -54,9 +52,7 @@ def test_push_to_hub_uploads_what_from_pretrained_reads(
     meta = LeRobotDatasetMetadata("local/qil_tiny", root=tiny_dataset)
     # The same three calls lerobot-train makes at the end of a run with --policy.push_to_hub=true.
     policy.push_model_to_hub(cfg, dataset_meta=meta)
-    PolicyProcessorPipeline.from_pretrained(trained_checkpoint, "policy_preprocessor.json").push_to_hub(
-        "user/qil_tiny"
-    )
+    PolicyProcessorPipeline.from_pretrained(trained_checkpoint, "policy_preprocessor.json").push_to_hub("user/qil_tiny")
     PolicyProcessorPipeline.from_pretrained(trained_checkpoint, "policy_postprocessor.json").push_to_hub(
         "user/qil_tiny"
     )

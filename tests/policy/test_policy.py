@@ -135,9 +135,7 @@ def test_task_style_learns_one_embedding_per_task():
     _, info = policy.forward(batch)
     assert policy.model.task_embed.num_embeddings == 2 and "reconstruction_loss" in info
     batch["task"] = ["open", "juggle"]
-    with pytest.raises(
-        ValueError, match=r"\['juggle'\] unknown to this policy; it was trained on \['open', 'close'\]"
-    ):
+    with pytest.raises(ValueError, match=r"\['juggle'\] unknown to this policy; it was trained on \['open', 'close'\]"):
         policy.forward(batch)
 
 
