@@ -16,7 +16,7 @@
 
   <asset>
     <texture name="wood" type="2d" builtin="flat" rgb1="0.62 0.45 0.28" width="8" height="8"/>
-    <material name="table" rgba="0.78 0.74 0.68 1"/>
+    <material name="table" rgba="0.52 0.50 0.47 1"/>
     <material name="floor" rgba="0.30 0.32 0.35 1"/>
     <material name="wood" rgba="0.62 0.43 0.25 1"/>
     <material name="wood_dark" rgba="0.48 0.32 0.18 1"/>
@@ -24,7 +24,7 @@
 
   <default>
     <default class="object">
-      <geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" solref="0.01 1"/>
+      <geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001"/>
     </default>
   </default>
 

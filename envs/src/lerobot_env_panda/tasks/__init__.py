@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from lerobot_env_panda.tasks.base import Task
+from lerobot_env_panda.tasks.box_lid import BoxLid
+from lerobot_env_panda.tasks.ring_insertion import RingInsertion
 from lerobot_env_panda.tasks.stack_cubes import StackCubes
 
-TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (StackCubes,)}
+TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (BoxLid, StackCubes, RingInsertion)}
 
 
 def make_task(name: str) -> Task:

@@ -87,12 +87,19 @@ def sample_separated(
     min_dist: float,
     x_range: tuple[float, float] = WORKSPACE_X,
     y_range: tuple[float, float] = WORKSPACE_Y,
-    max_tries: int = 1000,
+    max_tries: int = 200,
 ) -> np.ndarray:
-    """Sample ``n`` xy points in the box, pairwise at least ``min_dist`` apart (rejection sampling)."""
+    """Sample ``n`` xy points in the box, pairwise at least ``min_dist`` apart.
+
+    Points are drawn one at a time, each redrawn until it clears the ones before it; a
+    configuration that gets stuck is restarted. Deterministic for a given ``rng`` state.
+    """
     for _ in range(max_tries):
-        points = np.column_stack([rng.uniform(*x_range, size=n), rng.uniform(*y_range, size=n)])
-        gaps = np.linalg.norm(points[:, None] - points[None], axis=-1) + np.eye(n) * 1e9
-        if gaps.min() >= min_dist:
-            return points
+        points: list[np.ndarray] = []
+        for _ in range(max_tries):
+            candidate = np.array([rng.uniform(*x_range), rng.uniform(*y_range)])
+            if all(np.linalg.norm(candidate - p) >= min_dist for p in points):
+                points.append(candidate)
+                if len(points) == n:
+                    return np.array(points)
     raise RuntimeError(f"could not place {n} objects {min_dist} m apart in {x_range} x {y_range}")

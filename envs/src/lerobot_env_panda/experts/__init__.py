@@ -1,0 +1,33 @@
+"""Scripted experts that solve each task from privileged simulator state.
+
+``make_expert(env)`` right after ``env.reset(seed=...)`` returns ``expert(obs) -> action``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+
+from lerobot_env_panda.experts.base import Phase, WaypointExpert
+from lerobot_env_panda.experts.box_lid import box_lid_phases
+from lerobot_env_panda.experts.ring_insertion import ring_insertion_phases
+from lerobot_env_panda.experts.stack_cubes import stack_cubes_phases
+from lerobot_env_panda.panda_env import PandaEnv
+
+PHASES: dict[str, Callable[[], list[Phase]]] = {
+    "BoxLid-v0": box_lid_phases,
+    "StackCubes-v0": stack_cubes_phases,
+    "RingInsertion-v0": ring_insertion_phases,
+}
+
+
+def make_expert(env: gym.Env) -> WaypointExpert:
+    """Expert for ``env`` (a ``PandaEnv``, possibly wrapped) in the state it was just reset to."""
+    base = env.unwrapped
+    if not isinstance(base, PandaEnv):
+        raise TypeError(f"`env` must be a lerobot_env_panda PandaEnv, found {type(base).__name__}")
+    return WaypointExpert(base, PHASES[base.task]())
+
+
+__all__ = ["PHASES", "WaypointExpert", "make_expert"]

@@ -1,0 +1,122 @@
+"""``RingInsertion-v0``: pick the red ring and insert it on the red stand's peg.
+
+Three rings (red, green, blue) lie flat on the table and three stands of the same colours
+stand on it; the green and blue ones are distractors. A ring is a 12-gon of flat 1.6 cm-high
+box segments (outer diameter 6.3 cm, inner radius 18.5 mm, 30 g); a peg is a 2.8 cm-diameter
+cylinder rising to 8 cm from a 1 cm base disc, so a centred ring has 4.5 mm of clearance and
+really slides down. All six objects are placed at least 11 cm apart; rings get a random yaw.
+
+Subtasks:
+
+- ``ring_picked``: both fingers touch the red ring and it is 2 cm off the table.
+- ``ring_inserted``: the red ring's centre is within 8 mm of the red peg's axis, it is at least
+  2 cm below the peg's top (so the peg goes through it) and neither finger touches it.
+
+``environment_state`` (22): red ring position (3, m) and quaternion (4, w x y z), red stand
+position (3), green ring, blue ring, green stand, blue stand positions (3 each).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from lerobot_env_panda.tasks.base import Task, sample_separated, yaw_quat
+
+COLOURS = {"red": "0.85 0.15 0.15 1", "green": "0.2 0.65 0.25 1", "blue": "0.2 0.35 0.85 1"}
+RING_SEGMENTS = 12
+RING_MID_RADIUS = 0.0245  # centre line of the ring's wall
+RING_WALL = 0.006  # half of the radial wall thickness
+RING_HALF_HEIGHT = 0.008
+RING_INNER = RING_MID_RADIUS - RING_WALL  # 18.5 mm at the middle of a flat face
+RING_OUTER = (RING_MID_RADIUS + RING_WALL) / np.cos(np.pi / RING_SEGMENTS)  # 31.6 mm at a corner
+PEG_RADIUS = 0.014
+PEG_TOP = 0.08
+BASE_HALF_HEIGHT = 0.005
+WORKSPACE = ((0.35, 0.65), (-0.27, 0.27))
+
+
+def _ring_xml(colour: str) -> str:
+    """A 12-gon of flat box segments; face ``i`` has its outward normal at ``i * 30`` deg (ring frame)."""
+    half_length = (RING_MID_RADIUS + RING_WALL) * np.tan(np.pi / RING_SEGMENTS)
+    mass = 0.03 / RING_SEGMENTS
+    geoms = []
+    for i in range(RING_SEGMENTS):
+        angle = 2 * np.pi * i / RING_SEGMENTS
+        x, y = RING_MID_RADIUS * np.cos(angle), RING_MID_RADIUS * np.sin(angle)
+        geoms.append(
+            f'    <geom class="object" type="box" size="{RING_WALL} {half_length:.5f} {RING_HALF_HEIGHT}" '
+            f'pos="{x:.5f} {y:.5f} 0" euler="0 0 {angle:.5f}" mass="{mass:.5f}" rgba="{COLOURS[colour]}" '
+            'condim="4" friction="1 0.01 0.0001"/>'
+        )
+    return (
+        f'<body name="ring_{colour}" pos="0.5 0 {RING_HALF_HEIGHT}">\n'
+        f'  <freejoint name="ring_{colour}"/>\n' + "\n".join(geoms) + "\n</body>"
+    )
+
+
+def _stand_xml(colour: str) -> str:
+    peg_half = (PEG_TOP - 2 * BASE_HALF_HEIGHT) / 2
+    return (
+        f'<body name="stand_{colour}" pos="0.5 0 0">\n'
+        f'  <geom class="object" type="cylinder" size="0.035 {BASE_HALF_HEIGHT}" pos="0 0 {BASE_HALF_HEIGHT}"'
+        ' rgba="0.35 0.35 0.38 1"/>\n'
+        f'  <geom class="object" type="cylinder" size="{PEG_RADIUS} {peg_half}"'
+        f' pos="0 0 {2 * BASE_HALF_HEIGHT + peg_half}" rgba="{COLOURS[colour]}"/>\n</body>'
+    )
+
+
+class RingInsertion(Task):
+    name = "RingInsertion-v0"
+    instruction = "Pick up the red ring and insert it on the red stand."
+    subtasks = ("ring_picked", "ring_inserted")
+    env_state_names = (
+        *(f"red_ring_pos_{a}" for a in "xyz"),
+        *(f"red_ring_quat_{a}" for a in "wxyz"),
+        *(f"red_stand_pos_{a}" for a in "xyz"),
+        *(f"{obj}_pos_{a}" for obj in ("green_ring", "blue_ring", "green_stand", "blue_stand") for a in "xyz"),
+    )
+
+    def objects_xml(self) -> str:
+        return "\n".join([*(_ring_xml(c) for c in COLOURS), *(_stand_xml(c) for c in COLOURS)])
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        super().bind(model)
+        self._rings = {c: model.body(f"ring_{c}").id for c in COLOURS}
+        self._stands = {c: model.body(f"stand_{c}").id for c in COLOURS}
+        self._ring_q = {c: model.joint(f"ring_{c}").qposadr[0] for c in COLOURS}
+
+    def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        points = sample_separated(rng, 2 * len(COLOURS), min_dist=0.11, x_range=WORKSPACE[0], y_range=WORKSPACE[1])
+        yaws = rng.uniform(-np.pi, np.pi, size=len(COLOURS))
+        for i, colour in enumerate(COLOURS):
+            adr = self._ring_q[colour]
+            data.qpos[adr : adr + 7] = [*points[i], RING_HALF_HEIGHT, *yaw_quat(yaws[i])]
+            model.body_pos[self._stands[colour]] = [*points[len(COLOURS) + i], 0.0]
+
+    def ring_on_peg(self, data: mujoco.MjData) -> bool:
+        """The red ring is around the red peg: centred on its axis and well below its top."""
+        ring, peg = data.xpos[self._rings["red"]], data.xpos[self._stands["red"]]
+        centred = np.linalg.norm(ring[:2] - peg[:2]) < 0.008
+        return bool(centred and ring[2] < PEG_TOP - 0.02)
+
+    def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, bool]:
+        left, right = self.fingers_touching(data, {self._rings["red"]})
+        lifted = data.xpos[self._rings["red"]][2] > RING_HALF_HEIGHT + 0.02
+        return {
+            "ring_picked": left and right and bool(lifted),
+            "ring_inserted": self.ring_on_peg(data) and not (left or right),
+        }
+
+    def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        adr = self._ring_q["red"]
+        others = [data.xpos[self._rings[c]] for c in ("green", "blue")]
+        others += [data.xpos[self._stands[c]] for c in ("green", "blue")]
+        return np.concatenate([data.qpos[adr : adr + 7], data.xpos[self._stands["red"]], *others])
+
+    def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
+        return {
+            "ring_pos": data.xpos[self._rings["red"]].copy(),
+            "ring_rot": data.xmat[self._rings["red"]].reshape(3, 3).copy(),
+            "peg_pos": data.xpos[self._stands["red"]].copy(),
+        }
