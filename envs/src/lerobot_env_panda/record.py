@@ -1,0 +1,249 @@
+"""``lerobot-panda-record``: roll out a scripted expert and write a LeRobotDataset (v3).
+
+    lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
+        --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--push-to-hub]
+
+Only successful expert episodes are kept (the report says how many were discarded). Attempt
+``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` before an
+episode is written, so a resumed run never repeats one. Frames hold the observation before the
+action, the action, and the task's instruction as ``task``; fps is the env's control rate.
+Camera frames are encoded as videos (LeRobot's default codec).
+
+Ctrl-C or SIGTERM stops after the episode being written (the unfinished rollout is dropped)
+and finalizes the dataset, so what is on disk is a valid dataset of the finished episodes.
+Rerunning with the same ``--root`` resumes up to ``--episodes``; a root that holds another
+task, other features or another fps, or that is not a dataset, is refused and left untouched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import re
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from tqdm import tqdm
+
+from lerobot_env_panda.experts import make_expert
+from lerobot_env_panda.panda_env import CONTROL_HZ, OBS_TYPES, PandaEnv
+from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS
+from lerobot_env_panda.tasks import TASKS
+
+logger = logging.getLogger(__name__)
+
+STATE_FILE = "meta/panda_recorder.json"
+JOINT_NAMES = [name.removeprefix("robot:panda0_") for name in ARM_JOINTS]
+ROBOT_TYPE = "franka_panda_sim"
+
+
+class RecorderError(Exception):
+    """A user-caused problem (bad argument, incompatible root); the message says what to change."""
+
+
+def dataset_features(task: str, obs_type: str, width: int, height: int) -> dict[str, dict]:
+    """LeRobotDataset features for a task recorded with ``obs_type``."""
+    features: dict[str, dict] = {
+        "observation.state": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_opening"]},
+        "action": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_command"]},
+    }
+    if obs_type in ("state", "pixels_state"):
+        names = list(TASKS[task].env_state_names)
+        features["observation.environment_state"] = {"dtype": "float32", "shape": (len(names),), "names": names}
+    if obs_type in ("pixels_agent_pos", "pixels_state"):
+        for cam in CAMERAS:
+            features[f"observation.images.{cam}"] = {
+                "dtype": "video",
+                "shape": (height, width, 3),
+                "names": ["height", "width", "channels"],
+            }
+    return features
+
+
+def to_frame(obs: dict[str, Any], action: np.ndarray, instruction: str) -> dict[str, Any]:
+    """One dataset frame from an env observation and the action taken from it."""
+    frame: dict[str, Any] = {"observation.state": obs["agent_pos"], "action": action, "task": instruction}
+    if "environment_state" in obs:
+        frame["observation.environment_state"] = obs["environment_state"]
+    for cam, image in obs.get("pixels", {}).items():
+        frame[f"observation.images.{cam}"] = image
+    return frame
+
+
+def rollout(env: PandaEnv, seed: int, max_steps: int) -> tuple[list[dict[str, Any]], bool]:
+    """One expert episode: its frames and whether it succeeded within ``max_steps``."""
+    obs, info = env.reset(seed=seed)
+    expert = make_expert(env)
+    frames = []
+    for _ in range(max_steps):
+        action = expert(obs)
+        frames.append(to_frame(obs, action, env.task_description))
+        obs, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    return frames, bool(info["is_success"])
+
+
+class StopFlag:
+    """Turns the first SIGINT/SIGTERM into a request to stop at the next safe point."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopFlag:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nstopping after the current episode (press again to abort now)", file=sys.stderr)
+
+
+def _read_state(root: Path) -> dict[str, Any]:
+    path = root / STATE_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _write_state(root: Path, state: dict[str, Any]) -> None:
+    path = root / STATE_FILE
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(state, indent=2))
+    tmp.replace(path)
+
+
+def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> tuple[LeRobotDataset, dict[str, Any]]:
+    """Create the dataset at ``args.root`` or resume the compatible one there."""
+    root: Path = args.root
+    info_path = root / "meta" / "info.json"
+    if root.exists() and not info_path.is_file():
+        if any(root.iterdir()):
+            raise RecorderError(f"`--root` {root} exists and is not a LeRobot dataset; choose a new directory")
+        root.rmdir()
+    if not root.exists():
+        dataset = LeRobotDataset.create(
+            args.repo_id, fps=CONTROL_HZ, features=features, root=root, robot_type=ROBOT_TYPE, use_videos=True
+        )
+        state = {"task": args.task, "obs_type": args.obs_type, "next_seed": args.seed, "discarded": 0}
+        _write_state(root, state)
+        return dataset, state
+    check_compatible(root, args, features)
+    return LeRobotDataset.resume(args.repo_id, root=root), _read_state(root)
+
+
+def check_compatible(root: Path, args: argparse.Namespace, features: dict[str, dict]) -> None:
+    """Raise ``RecorderError`` unless the dataset at ``root`` can take more episodes of this run."""
+    info = json.loads((root / "meta" / "info.json").read_text())
+    state = _read_state(root)
+    problems = []
+    if state.get("task") != args.task:
+        problems.append(f"task {state.get('task')!r} (asked {args.task!r})")
+    if info.get("fps") != CONTROL_HZ:
+        problems.append(f"fps {info.get('fps')} (env runs at {CONTROL_HZ})")
+    stored = {k: (v["dtype"], list(v["shape"])) for k, v in info["features"].items() if k in features}
+    wanted = {k: (v["dtype"], list(v["shape"])) for k, v in features.items()}
+    if stored != wanted:
+        problems.append(f"features {sorted(stored)} (asked {sorted(wanted)} for `--obs-type` {args.obs_type})")
+    if problems:
+        raise RecorderError(f"`--root` {root} holds an incompatible dataset: " + "; ".join(problems))
+
+
+def record(args: argparse.Namespace) -> dict[str, Any]:
+    """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
+    features = dataset_features(args.task, args.obs_type, args.width, args.height)
+    dataset, state = open_dataset(args, features)
+    env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
+    start_count = dataset.meta.total_episodes
+    started = time.perf_counter()
+    discarded_now = 0
+    try:
+        with StopFlag() as stop, tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
+            while dataset.meta.total_episodes < args.episodes and not stop.requested:
+                seed = state["next_seed"]
+                frames, success = rollout(env, seed, args.max_steps)
+                state["next_seed"] = seed + 1
+                if stop.requested:
+                    break
+                if not success:
+                    state["discarded"] += 1
+                    discarded_now += 1
+                    _write_state(dataset.root, state)
+                    logger.warning("seed %d: the expert failed; episode discarded", seed)
+                    continue
+                _write_state(dataset.root, state)
+                for frame in frames:
+                    dataset.add_frame(frame)
+                dataset.save_episode()
+                bar.update(1)
+    finally:
+        dataset.finalize()
+        env.close()
+    return {
+        "root": str(dataset.root),
+        "episodes": dataset.meta.total_episodes,
+        "recorded_now": dataset.meta.total_episodes - start_count,
+        "discarded_now": discarded_now,
+        "discarded_total": state["discarded"],
+        "next_seed": state["next_seed"],
+        "seconds": round(time.perf_counter() - started, 2),
+        "stopped_early": dataset.meta.total_episodes < args.episodes,
+    }
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", required=True, help=f"one of {sorted(TASKS)}")
+    parser.add_argument("--episodes", type=int, required=True, help="successful episodes wanted in the dataset")
+    parser.add_argument("--repo-id", required=True, help="dataset id, 'user/name'")
+    parser.add_argument("--root", type=Path, required=True, help="dataset directory (created or resumed)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first attempt (attempt i: seed + i)")
+    parser.add_argument("--obs-type", default="pixels_agent_pos", help=f"one of {OBS_TYPES}")
+    parser.add_argument("--width", type=int, default=128, help="camera image width")
+    parser.add_argument("--height", type=int, default=128, help="camera image height")
+    parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
+    parser.add_argument("--push-to-hub", action="store_true", help="push the dataset to the Hub at the end")
+    args = parser.parse_args(argv)
+    if args.task not in TASKS:
+        parser.error(f"`--task` {args.task!r} is unknown; choose one of {sorted(TASKS)}")
+    if args.obs_type not in OBS_TYPES:
+        parser.error(f"`--obs-type` {args.obs_type!r} is unknown; choose one of {OBS_TYPES}")
+    if args.episodes < 1:
+        parser.error(f"`--episodes` ({args.episodes}) must be >= 1")
+    if not re.fullmatch(r"[\w.-]+/[\w.-]+", args.repo_id):
+        parser.error(f"`--repo-id` {args.repo_id!r} must look like 'user/name'")
+    if min(args.width, args.height) < 8:
+        parser.error(f"`--width`x`--height` ({args.width}x{args.height}) must be at least 8x8")
+    return args
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
+    try:
+        report = record(args)
+    except RecorderError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    print(json.dumps(report, indent=2))
+    if report["stopped_early"]:
+        print(f"stopped early: rerun the same command to resume to {args.episodes} episodes", file=sys.stderr)
+        sys.exit(130)
+    if args.push_to_hub:
+        LeRobotDataset(args.repo_id, root=args.root).push_to_hub()
+
+
+if __name__ == "__main__":
+    main()
