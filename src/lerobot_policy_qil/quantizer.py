@@ -43,7 +43,9 @@ class ChunkQuantizer(nn.Module):
             learnable_codebook=learnable,
             ema_update=not learnable,
             decay=config.ema_decay,
-            kmeans_init=not learnable,
+            # k-means on the first batch: a randomly initialised learnable codebook collapses to one code
+            # (measured: perplexity 1.0 after 400 steps on 16-mode data, ~10 with k-means init).
+            kmeans_init=True,
             threshold_ema_dead_code=0 if learnable else config.dead_code_threshold,
             # Learnable codebook: the library's single MSE term, with gradient to both sides, equals half of
             # Eq. 14's two stop-gradient terms, hence weight 2. EMA: only the commitment term is a loss.

@@ -65,7 +65,9 @@ def test_every_quantizer_overfits_a_small_batch(kind):
 
 def test_recent_actions_history_selects_the_code():
     """Two histories whose encodings are made codebook rows 0 and 1 must decode with codes 0 and 1."""
-    policy = QILPolicy(tiny_config(latent_source="recent_actions")).eval()
+    policy = QILPolicy(tiny_config(latent_source="recent_actions")).train()
+    policy.forward(random_batch(policy.config))  # k-means initialises the codebook on the first batch
+    policy.eval()
     obs = observation(random_batch(policy.config, batch_size=1))
     histories = [torch.full((1, 5, 8), value) for value in (-1.0, 1.0)]
     with torch.no_grad():
