@@ -2,7 +2,8 @@
 
 ## Action space
 
-``Box(-inf, inf, (8,), float32)``: absolute targets for the joint position actuators.
+``Box(low, high, (8,), float32)``: absolute targets for the joint position actuators; the
+bounds are the arm joint ranges and [0, 1] for the gripper.
 
 | Index | Meaning                                   | Unit        | MJCF name                     |
 |-------|-------------------------------------------|-------------|-------------------------------|
@@ -11,8 +12,8 @@
 
 Arm targets outside the joint ranges are clipped to them (the stock actuator ranges are wider
 than the joint ranges) and the gripper command is clipped to [0, 1]; each finger actuator gets
-``0.04 * g`` metres. A non-finite action or one of the wrong shape raises ``ValueError``.
-The bounds of the space are infinite because of this clipping; ``joint_limits`` holds the ranges.
+``0.04 * g`` metres. A non-finite action or one of the wrong shape raises ``ValueError``;
+an action outside the space's bounds is accepted and clipped.
 
 ## Observation space (``obs_type``)
 
@@ -51,7 +52,7 @@ import mujoco
 import numpy as np
 
 from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS, FINGER_JOINTS, FINGER_MAX, build_model
-from lerobot_env_panda.tasks import TASKS, make_task
+from lerobot_env_panda.tasks import TASKS, Task, make_task
 
 logger = logging.getLogger(__name__)
 
@@ -107,7 +108,9 @@ class PandaEnv(gym.Env):
         self._frames: dict[str, np.ndarray] = {}
         self._achieved = dict.fromkeys(self._task.subtasks, False)
 
-        self.action_space = gym.spaces.Box(-np.inf, np.inf, shape=(ACTION_DIM,), dtype=np.float32)
+        low = np.append(self.joint_limits[:, 0], 0.0).astype(np.float32)
+        high = np.append(self.joint_limits[:, 1], 1.0).astype(np.float32)
+        self.action_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.observation_space = self._make_observation_space()
 
     # ----------------------------------------------------------------------------- spaces
@@ -173,6 +176,11 @@ class PandaEnv(gym.Env):
     def privileged_state(self) -> dict[str, np.ndarray]:
         """Named object poses from the simulator, for scripted experts (not an observation)."""
         return self._task.privileged_state(self.model, self.data)
+
+    @property
+    def task_spec(self) -> Task:
+        """The task object: objects, success predicates, ``environment_state`` layout."""
+        return self._task
 
     @property
     def subtask_names(self) -> tuple[str, ...]:
