@@ -1,0 +1,77 @@
+"""Scripted experts solve each task on a handful of seeds, with smooth joint trajectories."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from lerobot_env_panda.experts import make_expert
+from lerobot_env_panda.kinematics import ArmIK, down_rotation
+from lerobot_env_panda.panda_env import HOME_QPOS
+from tests.envs.helpers import TASK_IDS
+
+SEEDS = (0, 1, 2, 1000)
+
+
+def rollout(env, seed: int, max_steps: int = 300):
+    obs, info = env.reset(seed=seed)
+    expert = make_expert(env)
+    actions, openings = [], []
+    for _ in range(max_steps):
+        action = expert(obs)
+        actions.append(action)
+        obs, _, terminated, _, info = env.step(action)
+        openings.append(obs["agent_pos"][7])
+        if terminated:
+            break
+    return np.array(actions), np.array(openings), info
+
+
+@pytest.mark.parametrize("task", TASK_IDS)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_expert_solves_the_task(make_env, task, seed):
+    env = make_env(task)
+    actions, openings, info = rollout(env, seed)
+    assert info["is_success"], f"{task} seed {seed}: {info['subtasks']}"
+    assert all(info["subtasks"].values()), "every subtask is passed on the way"
+    assert len(actions) <= 200, "expert episodes stay short"
+    assert all(action in env.action_space for action in actions)
+    assert np.abs(np.diff(actions[:, :7], axis=0)).max() < 0.15, "joint targets jump"
+    assert openings.min() > 0.05, "the fingers close on the object, not on each other"
+    assert openings.min() < 0.9, "the gripper really closes"
+
+
+def test_the_scene_has_no_welds_or_attachments(make_env):
+    for task in TASK_IDS:
+        env = make_env(task)
+        assert env.model.neq == 0 and env.model.nmocap == 0
+
+
+def test_make_expert_accepts_a_wrapped_env():
+    env = gym.make("lerobot_env_panda/StackCubes-v0", obs_type="state")
+    try:
+        obs, _ = env.reset(seed=0)
+        action = make_expert(env)(obs)
+        assert action.shape == (8,) and action.dtype == np.float32
+    finally:
+        env.close()
+
+
+def test_make_expert_rejects_other_envs():
+    env = gym.make("CartPole-v1")
+    with pytest.raises(TypeError, match="`env` must be a lerobot_env_panda PandaEnv"):
+        make_expert(env)
+
+
+def test_ik_reaches_a_pose_and_respects_limits(make_env):
+    env = make_env()
+    ik = ArmIK(env.model, rest_qpos=HOME_QPOS)
+    target = np.array([0.55, 0.12, 0.1])
+    q = HOME_QPOS.copy()
+    for _ in range(10):
+        q = ik.solve(q, target, down_rotation(0.4))
+    pos, rot = ik.site_pose(q)
+    np.testing.assert_allclose(pos, target, atol=1e-3)
+    np.testing.assert_allclose(rot, down_rotation(0.4), atol=1e-2)
+    assert np.all(q >= ik.limits[:, 0]) and np.all(q <= ik.limits[:, 1])

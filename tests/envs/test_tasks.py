@@ -1,0 +1,159 @@
+"""Each task's success detector on constructed simulator states: success and near misses."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from lerobot_env_panda.panda_env import HOME_QPOS
+from lerobot_env_panda.tasks.base import sample_separated, yaw_quat
+from lerobot_env_panda.tasks.box_lid import CLOSED_ANGLE
+from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT
+from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, PICK_HALF, STABLE_STEPS
+
+IDLE = np.append(HOME_QPOS, 1.0)  # arm at home, gripper open: nothing touches the objects
+
+
+def set_free_body(env, joint: str, pos, yaw: float = 0.0) -> None:
+    adr = env.model.joint(joint).qposadr[0]
+    env.data.qpos[adr : adr + 7] = [*pos, *yaw_quat(yaw)]
+    env.data.qvel[env.model.joint(joint).dofadr[0] : env.model.joint(joint).dofadr[0] + 6] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+
+
+def run_idle(env, steps: int) -> tuple[list[bool], dict]:
+    successes, info = [], {}
+    for _ in range(steps):
+        _, _, terminated, _, info = env.step(IDLE)
+        successes.append(terminated)
+        if terminated:
+            break
+    return successes, info
+
+
+# ----------------------------------------------------------------------------- StackCubes
+def _cube_on_base(env, dx: float = 0.0, dz: float = 0.0) -> None:
+    base = env.data.xpos[env.model.body("cube_base").id].copy()
+    set_free_body(env, "cube_pick", [base[0] + dx, base[1], base[2] + BASE_HALF + PICK_HALF + dz])
+
+
+def test_stack_success_needs_a_stable_rest(make_env):
+    env = make_env("StackCubes-v0")
+    env.reset(seed=0)
+    _cube_on_base(env)
+    successes, info = run_idle(env, 20)
+    assert successes[-1] and len(successes) >= STABLE_STEPS, "success must wait for a stable rest"
+    assert info["subtasks"] == {"cube_grasped": False, "cube_stacked": True}
+
+
+@pytest.mark.parametrize(
+    ("dx", "dz", "why"),
+    [(0.0, 0.03, "floating above"), (0.03, 0.0, "off centre"), (0.12, -BASE_HALF * 2 + 0.0, "beside")],
+)
+def test_stack_near_misses_are_not_on_top(make_env, dx, dz, why):
+    env = make_env("StackCubes-v0")
+    env.reset(seed=0)
+    _cube_on_base(env, dx=dx, dz=dz)
+    assert not env.task_spec.is_on_top(env.data), why
+
+
+def test_stack_cube_knocked_off_is_no_success(make_env):
+    env = make_env("StackCubes-v0")
+    env.reset(seed=0)
+    _cube_on_base(env, dx=0.03)  # overhangs by more than half its width: tips over
+    successes, _ = run_idle(env, 30)
+    assert not any(successes)
+
+
+def test_stack_moving_cube_is_not_yet_stacked(make_env):
+    env = make_env("StackCubes-v0")
+    env.reset(seed=0)
+    _cube_on_base(env)
+    dof = env.model.joint("cube_pick").dofadr[0]
+    env.data.qvel[dof] = 0.3
+    assert not env.task_spec.evaluate(env.model, env.data)["cube_stacked"]
+
+
+# ----------------------------------------------------------------------------- BoxLid
+@pytest.mark.parametrize(("angle", "closed"), [(0.0, True), (CLOSED_ANGLE - 0.02, True), (CLOSED_ANGLE + 0.05, False), (1.5, False)])
+def test_lid_closed_threshold(make_env, angle, closed):
+    env = make_env("BoxLid-v0")
+    env.reset(seed=0)
+    env.data.qpos[env.model.joint("lid_hinge").qposadr[0]] = angle
+    mujoco.mj_forward(env.model, env.data)
+    assert env.task_spec.evaluate(env.model, env.data)["lid_closed"] is closed
+
+
+def test_lid_stays_open_where_left(make_env):
+    env = make_env("BoxLid-v0")
+    obs, _ = env.reset(seed=3)
+    start = env.task_spec.lid_angle(env.data)
+    successes, _ = run_idle(env, 20)
+    assert not any(successes)
+    assert abs(env.task_spec.lid_angle(env.data) - start) < 0.02
+
+
+def test_lid_closed_by_hand_succeeds_through_step(make_env):
+    env = make_env("BoxLid-v0")
+    env.reset(seed=0)
+    env.data.qpos[env.model.joint("lid_hinge").qposadr[0]] = 0.01
+    mujoco.mj_forward(env.model, env.data)
+    _, reward, terminated, _, info = env.step(IDLE)
+    assert terminated and info["is_success"] and reward == 1.0
+    assert info["subtasks"] == {"lid_grasped": False, "lid_closed": True}
+
+
+def test_lid_hinge_has_damping_and_friction(make_env):
+    env = make_env("BoxLid-v0")
+    hinge = env.model.joint("lid_hinge").id
+    assert env.model.dof_damping[env.model.jnt_dofadr[hinge]] > 0
+    assert env.model.dof_frictionloss[env.model.jnt_dofadr[hinge]] > 0
+
+
+# ----------------------------------------------------------------------------- RingInsertion
+def _ring_at_peg(env, dxy: float, z: float) -> None:
+    peg = env.data.xpos[env.model.body("stand_red").id]
+    set_free_body(env, "ring_red", [peg[0] + dxy, peg[1], z])
+
+
+def test_ring_around_the_peg_is_inserted(make_env):
+    env = make_env("RingInsertion-v0")
+    env.reset(seed=0)
+    _ring_at_peg(env, 0.0, 0.03)
+    successes, info = run_idle(env, 10)
+    assert successes[-1] and info["subtasks"]["ring_inserted"]
+    ring_z = env.data.xpos[env.model.body("ring_red").id][2]
+    assert ring_z < 0.01 + RING_HALF_HEIGHT + 0.003, "the ring should slide down to the stand's base"
+
+
+@pytest.mark.parametrize(
+    ("stand", "dxy", "z", "why"),
+    [
+        ("stand_red", 0.0, PEG_TOP + 0.03, "above the peg top"),
+        ("stand_red", 0.07, RING_HALF_HEIGHT, "on the table beside the peg"),
+        ("stand_green", 0.0, 0.03, "on a distractor peg"),
+    ],
+)
+def test_ring_near_misses(make_env, stand, dxy, z, why):
+    env = make_env("RingInsertion-v0")
+    env.reset(seed=0)
+    peg = env.data.xpos[env.model.body(stand).id]
+    set_free_body(env, "ring_red", [peg[0] + dxy, peg[1], z])
+    assert not env.task_spec.ring_on_peg(env.data), why
+
+
+def test_ring_dropped_off_axis_jams_or_misses(make_env):
+    env = make_env("RingInsertion-v0")
+    env.reset(seed=0)
+    _ring_at_peg(env, 0.012, PEG_TOP + 0.01)  # edge lands on the peg top
+    successes, _ = run_idle(env, 20)
+    assert not any(successes)
+
+
+def test_objects_are_placed_apart_and_reproducibly():
+    a = sample_separated(np.random.default_rng(7), 6, min_dist=0.11, x_range=(0.35, 0.65), y_range=(-0.27, 0.27))
+    b = sample_separated(np.random.default_rng(7), 6, min_dist=0.11, x_range=(0.35, 0.65), y_range=(-0.27, 0.27))
+    np.testing.assert_array_equal(a, b)
+    gaps = np.linalg.norm(a[:, None] - a[None], axis=-1) + np.eye(6)
+    assert gaps.min() >= 0.11
