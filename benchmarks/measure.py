@@ -1,0 +1,134 @@
+"""Measurement helpers shared by the benchmarks: real lerobot-train / lerobot-eval processes, their peak
+memory, per-step training time from LeRobot's own log, and `select_action` latency of a checkpoint."""
+
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import psutil
+
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled", "TOKENIZERS_PARALLELISM": "false"}
+
+
+def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None) -> dict:
+    """Run `cmd`, tee its output to `log_path`, and sample the RSS of its process tree every 0.2 s."""
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    peak = 0
+    start = time.perf_counter()
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=ENV, cwd=cwd)
+        ps = psutil.Process(proc.pid)
+        stop = threading.Event()
+
+        def sample():
+            nonlocal peak
+            while not stop.is_set():
+                try:
+                    rss = sum(p.memory_info().rss for p in [ps, *ps.children(recursive=True)])
+                    peak = max(peak, rss)
+                except psutil.Error:
+                    pass
+                stop.wait(0.2)
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
+        returncode = proc.wait()
+        stop.set()
+        sampler.join()
+    if returncode != 0:
+        tail = log_path.read_text()[-3000:]
+        raise RuntimeError(f"{Path(cmd[0]).name} exited with {returncode}; log {log_path}:\n{tail}")
+    return {"wall_s": time.perf_counter() - start, "peak_rss_mb": peak / 2**20}
+
+
+def lerobot_train(args: list[str], out_dir: Path) -> dict:
+    """Run lerobot-train with `--log_freq=1` and return params, median step time and peak RSS."""
+    stats = run_tracked(
+        [str(BIN / "lerobot-train"), *args, f"--output_dir={out_dir}", "--log_freq=1", "--wandb.enable=false"],
+        out_dir.parent / f"{out_dir.name}.train.log",
+    )
+    log = (out_dir.parent / f"{out_dir.name}.train.log").read_text()
+    update_s = [float(x) for x in re.findall(r"updt_s:([0-9.]+)", log)]
+    data_s = [float(x) for x in re.findall(r"data_s:([0-9.]+)", log)]
+    warm = slice(min(5, len(update_s) // 2), None)  # the first steps pay for allocation and caches
+    return {
+        **stats,
+        "params": int(re.search(r"num_learnable_params=(\d+)", log).group(1)),
+        "train_step_ms_median": 1000 * statistics.median(update_s[warm]),
+        "data_ms_median": 1000 * statistics.median(data_s[warm]),
+        "checkpoint_mb": (out_dir / "checkpoints/last/pretrained_model/model.safetensors").stat().st_size / 2**20,
+        "final_losses": _last_metrics(log),
+    }
+
+
+def _last_metrics(log: str) -> dict:
+    """The metrics of the last training log line (loss, grad norm and the policy's loss dict)."""
+    lines = [line for line in log.splitlines() if " loss:" in line and "step:" in line]
+    if not lines:
+        return {}
+    metrics = lines[-1].split(" loss:", 1)[1]
+    return {k: float(v) for k, v in re.findall(r"(\w+):(-?[0-9.]+(?:e[-+]?\d+)?)", "loss:" + metrics)}
+
+
+def lerobot_eval(args: list[str], out_dir: Path) -> dict:
+    """Run lerobot-eval and return its eval_info.json (plus peak RSS and wall time)."""
+    stats = run_tracked(
+        [str(BIN / "lerobot-eval"), *args, f"--output_dir={out_dir}"], out_dir.parent / f"{out_dir.name}.eval.log"
+    )
+    return {**stats, "eval_info": json.loads((out_dir / "eval_info.json").read_text())}
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
+
+
+def select_action_latency(checkpoint: Path, dataset_root: Path, repo_id: str, overrides: dict, chunks: int = 6) -> dict:
+    """Time `policy.select_action` on normalized dataset observations (policy only, processors excluded).
+
+    Returns p50/p95 per control step (every call) and per chunk (the calls that ran the network).
+    """
+    import torch
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    cfg = PreTrainedConfig.from_pretrained(checkpoint)
+    cfg.pretrained_path = str(checkpoint)
+    for key, value in overrides.items():
+        setattr(cfg, key, value)
+    meta = LeRobotDatasetMetadata(repo_id, root=dataset_root)
+    policy = make_policy(cfg, ds_meta=meta)
+    pre, _ = make_pre_post_processors(cfg, pretrained_path=str(checkpoint))
+    dataset = LeRobotDataset(repo_id, root=dataset_root)
+    frame = dataset[0]
+    obs = pre({k: v for k, v in frame.items() if k.startswith("observation")})
+    policy.reset()
+    per_step, per_chunk = [], []
+    steps = chunks * cfg.n_action_steps
+    with torch.inference_mode():
+        for i in range(steps + cfg.n_action_steps):  # the first chunk is a warm-up
+            runs_network = cfg.temporal_ensemble_coeff is not None or len(policy._action_queue) == 0
+            start = time.perf_counter()
+            policy.select_action(obs)
+            elapsed = 1000 * (time.perf_counter() - start)
+            if i >= cfg.n_action_steps:
+                per_step.append(elapsed)
+                if runs_network:
+                    per_chunk.append(elapsed)
+    return {
+        "select_action_ms_p50": percentile(per_step, 0.5),
+        "select_action_ms_p95": percentile(per_step, 0.95),
+        "chunk_ms_p50": percentile(per_chunk, 0.5),
+        "chunk_ms_p95": percentile(per_chunk, 0.95),
+        "n_chunks": len(per_chunk),
+    }

@@ -1,0 +1,89 @@
+"""Benchmark profiles: what is trained, on which observations, with which (shared) sizes.
+
+QIL and ACT get exactly the same ACT fields (backbone, transformer sizes, chunking, optimizer, steps,
+batch size, seeds); QIL adds only its own quantizer fields.
+"""
+
+from dataclasses import dataclass, field
+
+TASKS = ("StackCubes-v0", "BoxLid-v0", "RingInsertion-v0")
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    tasks: tuple[str, ...]
+    obs_type: str  # the panda env's obs_type for recording and evaluation
+    shared_args: tuple[str, ...]  # --policy.* fields given to both policies
+    qil_args: tuple[str, ...]
+    steps: int
+    batch_size: int
+    train_seeds: tuple[int, ...]
+    n_demos: int = 30
+    demo_seed: int = 0  # demos use seeds [demo_seed, ...); evaluation seeds start far away
+    eval_seed: int = 100_000
+    eval_episodes: int = 50
+    image_size: tuple[int, int] | None = None
+    device: str = "cpu"
+    env_args: tuple[str, ...] = field(default_factory=tuple)
+
+
+_SMALL = (
+    "--policy.dim_model=128",
+    "--policy.n_heads=4",
+    "--policy.dim_feedforward=512",
+    "--policy.n_encoder_layers=2",
+    "--policy.n_decoder_layers=1",
+    "--policy.n_vae_encoder_layers=2",
+    "--policy.chunk_size=20",
+    "--policy.n_action_steps=10",
+    "--policy.latent_dim=32",
+    "--policy.optimizer_lr=3e-4",
+    "--policy.optimizer_lr_backbone=3e-4",
+    "--policy.dropout=0.1",
+    "--policy.pretrained_backbone_weights=null",
+)
+_QIL = ("--policy.quantizer=vq", "--policy.codebook_size=32")
+
+PROFILES = {
+    "cpu": Profile(
+        name="cpu",
+        tasks=TASKS,
+        obs_type="state",
+        shared_args=_SMALL,
+        qil_args=_QIL,
+        steps=6000,
+        batch_size=64,
+        train_seeds=(1,),
+    ),
+    "cpu-pixels": Profile(
+        name="cpu-pixels",
+        tasks=("StackCubes-v0",),
+        obs_type="pixels_agent_pos",
+        shared_args=(*_SMALL, "--policy.vision_backbone=resnet18"),
+        qil_args=_QIL,
+        steps=3000,
+        batch_size=16,
+        train_seeds=(1,),
+        image_size=(64, 64),
+    ),
+    "gpu": Profile(
+        name="gpu",
+        tasks=("StackCubes-v0",),
+        obs_type="pixels_agent_pos",
+        shared_args=(
+            "--policy.chunk_size=50",
+            "--policy.n_action_steps=25",
+            "--policy.optimizer_lr=1e-4",
+            "--policy.optimizer_lr_backbone=1e-5",
+            "--policy.pretrained_backbone_weights=null",
+        ),
+        qil_args=_QIL,
+        steps=2000,
+        batch_size=32,
+        train_seeds=(1,),
+        image_size=(128, 128),
+        device="cuda",
+        eval_episodes=20,
+    ),
+}
