@@ -152,6 +152,11 @@ class QILConfig(ACTConfig):
         if len(set(self.tasks)) != len(self.tasks):
             raise ValueError(f"`tasks` must not repeat a task string, got {self.tasks}.")
 
+    def validate_features(self) -> None:
+        if self.action_feature is None:
+            raise ValueError("QIL needs an `action` feature in the dataset (or env) to predict; none was found.")
+        super().validate_features()
+
     @property
     def num_codes(self) -> int:
         """Number of discrete codes: K for "vq"/"ema", prod(`fsq_levels`) for "fsq"."""

@@ -6,17 +6,22 @@ prior head's cross-entropy. Inference takes z_q from the recent executed actions
 prior head, per `config.latent_source`. Action queue, temporal ensembling and optimizer groups are ACT's.
 """
 
+from pathlib import Path
 
 import torch
 import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.act.modeling_act import ACTPolicy, ACTTemporalEnsembler
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.device_utils import resolve_safetensors_device
+from safetensors.torch import load_model
 from torch import Tensor
 
 from .action_encoder import ActionChunkEncoder, gaussian_kl, reparameterize
 from .action_history import ActionHistory, StateToAction
+from .checkpoint import check_checkpoint, check_features_match, check_state_dict_keys
 from .codebook_metrics import codebook_metrics
 from .configuration_qil import QILConfig
+from .input_checks import check_finite, check_observation
 from .quantizer import ChunkQuantizer
 from .transformer import QILTransformer
 
@@ -48,6 +53,27 @@ class QILPolicy(ACTPolicy):
         self._history = ActionHistory(config.chunk_size)
         self.reset()
 
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path, *, config: QILConfig | None = None, **kwargs) -> "QILPolicy":
+        """LeRobot's loader, after checking a local checkpoint's files and that its features fit `config`."""
+        directory = Path(pretrained_name_or_path)
+        if directory.is_dir():
+            check_checkpoint(directory)
+            if config is not None:
+                check_features_match(directory, config)
+        return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
+
+    @classmethod
+    def _load_as_safetensor(cls, model, model_file: str, map_location: str, strict: bool):
+        """Load every weight; a key missing from the file must not silently stay randomly initialised."""
+        try:
+            device = resolve_safetensors_device(map_location)
+            missing, unexpected = load_model(model, model_file, strict=False, device=device)
+        except RuntimeError as e:  # size mismatches raise even with strict=False
+            raise ValueError(f"`{model_file}` does not fit this QIL architecture: {e}") from e
+        check_state_dict_keys(missing, unexpected, model_file)
+        return model
+
     def reset(self):
         """Call whenever the environment is reset: clears the action queue and the action history."""
         super().reset()
@@ -64,6 +90,8 @@ class QILPolicy(ACTPolicy):
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         """Predict a (B, chunk_size, action_dim) chunk from normalized observations."""
         self.eval()
+        check_observation(batch, self.config)
+        check_finite(batch)
         encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch))
         if self.config.latent_source == "prior":
             z_q = self.quantizer.codes(self.model.prior_logits(encoder_out).argmax(-1))
@@ -80,7 +108,8 @@ class QILPolicy(ACTPolicy):
         (B, 3, H, W) per camera and/or `observation.environment_state` (B, env_dim), optionally
         `observation.state` (B, state_dim) and, for `style="task"`, `task` (B,) strings.
         """
-        self._check_finite(batch)
+        check_observation(batch, self.config)
+        check_finite(batch)
         actions, is_pad = batch[ACTION], batch["action_is_pad"]
         encoded = self.action_encoder(actions, is_pad)
         quantized = self.quantizer(encoded.z_c)  # z_q: (B, m)
@@ -137,10 +166,3 @@ class QILPolicy(ACTPolicy):
                 return reparameterize(encoded.style_mu, encoded.style_log_sigma_x2, self.training)
             return torch.zeros(batch_size, self.config.style_dim, device=device)  # the prior's mean
         return torch.zeros(batch_size, 0, device=device)
-
-    @staticmethod
-    def _check_finite(batch: dict[str, Tensor]) -> None:
-        """Fail before a NaN/inf reaches the codebook (an EMA codebook would be corrupted for good)."""
-        for key, value in batch.items():
-            if isinstance(value, Tensor) and value.is_floating_point() and not torch.isfinite(value).all():
-                raise ValueError(f"batch[{key!r}] contains NaN or inf values; refusing to update the policy.")
