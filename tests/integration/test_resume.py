@@ -55,7 +55,9 @@ def runs(tiny_dataset, tmp_path_factory):
     assert full.returncode == 0, full.stderr[-3000:]
 
     log = tmp / "killed.log"
-    proc = subprocess.Popen(train_args(tiny_dataset, tmp / "killed"), stdout=log.open("w"), stderr=subprocess.STDOUT, env=env)
+    proc = subprocess.Popen(
+        train_args(tiny_dataset, tmp / "killed"), stdout=log.open("w"), stderr=subprocess.STDOUT, env=env
+    )
     last = tmp / "killed/checkpoints/last"
     deadline = time.time() + 300
     while not (last.is_symlink() and os.readlink(last).endswith("000004")):
