@@ -48,11 +48,11 @@ def subprocess_env() -> dict[str, str]:
     return env
 
 
-def run_cli(args: list[str], timeout: float = 300, check: bool = True, **kwargs) -> subprocess.CompletedProcess:
+def run_cli(args: list[str], timeout: float = 300, check: bool = True, **kwargs: object) -> subprocess.CompletedProcess:
     """Run a CLI from the venv; on failure the assertion shows its output tail."""
-    result = subprocess.run(
-        args, env=subprocess_env(), capture_output=True, text=True, timeout=timeout, **kwargs
-    )
+    result = subprocess.run(args, env=subprocess_env(), capture_output=True, text=True, timeout=timeout, **kwargs)
     if check:
-        assert result.returncode == 0, f"{args[0]} exited {result.returncode}:\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}"
+        assert result.returncode == 0, (
+            f"{args[0]} exited {result.returncode}:\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}"
+        )
     return result

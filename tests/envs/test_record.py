@@ -66,7 +66,9 @@ def test_state_dataset_replays_the_expert(state_dataset):
     for index in range(5):
         action = expert(obs)
         np.testing.assert_allclose(ds[index]["action"].numpy(), action, atol=1e-6)
-        np.testing.assert_allclose(ds[index]["observation.environment_state"].numpy(), obs["environment_state"], atol=1e-6)
+        np.testing.assert_allclose(
+            ds[index]["observation.environment_state"].numpy(), obs["environment_state"], atol=1e-6
+        )
         obs, *_ = env.step(action)
 
 

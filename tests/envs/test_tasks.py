@@ -76,7 +76,9 @@ def test_stack_moving_cube_is_not_yet_stacked(make_env):
 
 
 # ----------------------------------------------------------------------------- BoxLid
-@pytest.mark.parametrize(("angle", "closed"), [(0.0, True), (CLOSED_ANGLE - 0.02, True), (CLOSED_ANGLE + 0.05, False), (1.5, False)])
+@pytest.mark.parametrize(
+    ("angle", "closed"), [(0.0, True), (CLOSED_ANGLE - 0.02, True), (CLOSED_ANGLE + 0.05, False), (1.5, False)]
+)
 def test_lid_closed_threshold(make_env, angle, closed):
     env = make_env("BoxLid-v0")
     env.reset(seed=0)

@@ -1,0 +1,151 @@
+"""The suite through LeRobot itself: plugin discovery, ``EnvConfig``, real lerobot-eval / lerobot-train."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from tests.envs.helpers import VENV_BIN, run_cli, subprocess_env
+
+DISCOVER = textwrap.dedent(
+    """
+    import json
+    from lerobot.utils.import_utils import register_third_party_plugins
+    register_third_party_plugins()  # what lerobot-train / lerobot-eval do; no direct import
+    from lerobot.envs.configs import EnvConfig
+    from lerobot.envs.factory import make_env, make_env_config
+    from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+
+    cfg = make_env_config("panda", task="BoxLid-v0", obs_type="pixels_state",
+                          observation_width=32, observation_height=24, episode_length=9)
+    envs = make_env(cfg, n_envs=1)
+    vec = envs["panda"][0]
+    obs, info = vec.reset(seed=[0])
+    batch = preprocess_observation(obs)
+    print(json.dumps({
+        "known": "panda" in EnvConfig.get_known_choices(),
+        "cls": type(cfg).__name__, "gym_id": cfg.gym_id, "fps": cfg.fps,
+        "policy_features": {k: list(v.shape) for k, v in env_to_policy_features(cfg).items()},
+        "batch": {k: list(v.shape) for k, v in batch.items()},
+        "max_steps": vec.call("_max_episode_steps")[0],
+        "task": vec.call("task")[0], "description": vec.call("task_description")[0],
+        "is_success": [bool(x) for x in info["is_success"]],
+    }))
+    vec.close()
+    """
+)
+
+
+def test_envconfig_is_registered_through_plugin_discovery():
+    result = subprocess.run([sys.executable, "-c", DISCOVER], env=subprocess_env(), capture_output=True, text=True,
+                            timeout=180)  # fmt: skip
+    assert result.returncode == 0, result.stderr[-4000:]
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["known"] and report["cls"] == "PandaEnvConfig"
+    assert report["gym_id"] == "lerobot_env_panda/BoxLid-v0" and report["fps"] == 20
+    assert report["policy_features"] == {
+        "action": [8],
+        "observation.state": [8],
+        "observation.environment_state": [9],
+        "observation.images.top": [3, 24, 32],
+        "observation.images.front": [3, 24, 32],
+    }
+    assert report["batch"] == {
+        "observation.images.top": [1, 3, 24, 32],
+        "observation.images.front": [1, 3, 24, 32],
+        "observation.environment_state": [1, 9],
+        "observation.state": [1, 8],
+    }
+    assert report["max_steps"] == 9 and report["task"] == "BoxLid-v0"
+    assert report["description"].startswith("Grasp the handle") and report["is_success"] == [False]
+
+
+def test_envconfig_validates_its_fields():
+    from lerobot_env_panda.configs import PandaEnvConfig
+
+    with pytest.raises(ValueError, match="`task` 'Foo-v0' is unknown"):
+        PandaEnvConfig(task="Foo-v0")
+    with pytest.raises(ValueError, match="`obs_type` 'rgb' is unknown"):
+        PandaEnvConfig(obs_type="rgb")
+    with pytest.raises(ValueError, match=r"`fps` \(30\) must equal the env control rate \(20\)"):
+        PandaEnvConfig(fps=30)
+    cfg = PandaEnvConfig()
+    assert cfg.task == "StackCubes-v0" and cfg.episode_length == 300 and cfg.obs_type == "pixels_agent_pos"
+    assert set(cfg.features) == {"action", "agent_pos", "pixels/top", "pixels/front"}
+    assert cfg.gym_kwargs["max_episode_steps"] == 300
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("batch_size", [1, 2])
+def test_lerobot_eval_runs_a_tiny_act_on_the_suite(tiny_act_state_policy, tmp_path, batch_size):
+    out = tmp_path / "eval"
+    run_cli(
+        [
+            str(VENV_BIN / "lerobot-eval"),
+            f"--policy.path={tiny_act_state_policy}",
+            "--policy.device=cpu",
+            "--env.type=panda",
+            "--env.task=StackCubes-v0",
+            "--env.obs_type=state",
+            "--env.episode_length=12",
+            "--eval.n_episodes=2",
+            f"--eval.batch_size={batch_size}",
+            f"--output_dir={out}",
+        ],
+        cwd=tmp_path,
+    )
+    info = json.loads((out / "eval_info.json").read_text())
+    overall = info["overall"]
+    assert overall["n_episodes"] == 2
+    assert {"avg_sum_reward", "avg_max_reward", "pc_success", "eval_s"} <= set(overall)
+    assert info["per_task"][0]["task_group"] == "panda"
+    assert len(info["per_task"][0]["metrics"]["successes"]) == 2
+    assert len(list((out / "videos").rglob("*.mp4"))) == 2
+
+
+@pytest.mark.slow
+def test_lerobot_train_evaluates_on_the_suite_during_training(tmp_path):
+    root = tmp_path / "demo"
+    run_cli([str(VENV_BIN / "lerobot-panda-record"), "--task", "StackCubes-v0", "--episodes", "2",
+             "--repo-id", "local/panda_demo", "--root", str(root), "--obs-type", "state"])  # fmt: skip
+    out = tmp_path / "train"
+    result = run_cli(
+        [
+            str(VENV_BIN / "lerobot-train"),
+            "--policy.type=act",
+            "--policy.dim_model=32",
+            "--policy.n_heads=2",
+            "--policy.dim_feedforward=64",
+            "--policy.n_encoder_layers=1",
+            "--policy.n_decoder_layers=1",
+            "--policy.chunk_size=5",
+            "--policy.n_action_steps=5",
+            "--policy.use_vae=false",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/panda_demo",
+            f"--dataset.root={root}",
+            "--env.type=panda",
+            "--env.task=StackCubes-v0",
+            "--env.obs_type=state",
+            "--env.episode_length=10",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--env_eval_freq=2",
+            "--steps=2",
+            "--batch_size=4",
+            "--save_freq=2",
+            "--num_workers=0",
+            "--wandb.enable=false",
+            f"--output_dir={out}",
+        ],
+        cwd=tmp_path,
+    )
+    log = result.stdout + result.stderr
+    assert "Eval policy at step 2" in log and "Suite overall aggregated" in log, log[-3000:]
+    assert list((out / "eval").rglob("*.mp4")), "the in-training eval wrote no rollout video"
+    assert (out / "checkpoints" / "last" / "pretrained_model" / "config.json").is_file()
