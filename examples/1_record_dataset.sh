@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Record 30 expert demonstrations of StackCubes-v0 as a LeRobotDataset (videos of the `top` and `front`
+# cameras + 8-d joint state). Interrupt it any time: rerunning the same command resumes.
+set -euo pipefail
+ROOT=${ROOT:-outputs/datasets/panda_stack_cubes}
+export MUJOCO_GL=egl
+lerobot-panda-record --task StackCubes-v0 --episodes 30 \
+    --repo-id local/panda_stack_cubes --root "$ROOT" --seed 0 --obs-type pixels_agent_pos
+# A state-only dataset (object poses instead of images) is much faster to train on a CPU:
+#   lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_state \
+#       --root outputs/datasets/panda_stack_state --obs-type state
+# See an expert episode as a contact sheet:  python -m lerobot_env_panda.visualize --help
