@@ -1,0 +1,136 @@
+"""Aggregate benchmark results into `<profile>.json`, a markdown table and a Fig. 4-style PNG.
+
+Subtask k's rate is P(max staged reward >= k): the panda env's reward counts the subtasks achieved so
+far (latched), and each task's subtasks happen in order (grasp, then close/stack/insert). The spread is
+the std over training seeds when there are several, else the binomial standard error over episodes.
+"""
+
+import json
+import math
+import statistics
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+SUBTASKS = {
+    "BoxLid-v0": ("lid_grasped", "lid_closed"),
+    "StackCubes-v0": ("cube_grasped", "cube_stacked"),
+    "RingInsertion-v0": ("ring_picked", "ring_inserted"),
+}
+
+
+def _rate(runs: list[dict], key) -> tuple[float, float]:
+    """Mean and spread (in %) of a per-episode boolean over runs (one run per training seed)."""
+    per_seed = [100 * sum(map(key, r)) / len(r) for r in runs]
+    mean = statistics.mean(per_seed)
+    if len(per_seed) > 1:
+        return mean, statistics.stdev(per_seed)
+    n = len(runs[0])
+    return mean, 100 * math.sqrt(mean / 100 * (1 - mean / 100) / n)
+
+
+def aggregate(results: list[dict]) -> list[dict]:
+    rows = {}
+    for r in results:
+        for mode, ev in r["eval"].items():
+            rows.setdefault((r["task"], r["policy"], mode), []).append((r, ev))
+    table = []
+    for (task, policy, mode), items in sorted(rows.items()):
+        episodes = [list(zip(ev["success"], ev["max_reward"], strict=True)) for _, ev in items]
+        success = _rate(episodes, lambda e: e[0])
+        subtasks = {name: _rate(episodes, lambda e, k=k: e[1] >= k) for k, name in enumerate(SUBTASKS[task], start=1)}
+        train = [r["train"] for r, _ in items]
+        latency = [r["latency"][mode] for r, _ in items]
+        losses = [t["final_losses"] for t in train]
+        table.append(
+            {
+                "task": task,
+                "policy": policy,
+                "mode": mode,
+                "seeds": [r["seed"] for r, _ in items],
+                "n_episodes": len(episodes[0]),
+                "success_pct": success,
+                "subtask_pct": subtasks,
+                "train_step_ms": statistics.mean(t["train_step_ms_median"] for t in train),
+                "peak_rss_mb": statistics.mean(t["peak_rss_mb"] for t in train),
+                "params": train[0]["params"],
+                "checkpoint_mb": train[0]["checkpoint_mb"],
+                **{k: statistics.mean(lat[k] for lat in latency) for k in latency[0] if k != "n_chunks"},
+                "codebook_usage": _mean_of(losses, "codebook_usage"),
+                "codebook_perplexity": _mean_of(losses, "codebook_perplexity"),
+            }
+        )
+    return table
+
+
+def _mean_of(dicts: list[dict], key: str) -> float | None:
+    values = [d[key] for d in dicts if key in d]
+    return statistics.mean(values) if values else None
+
+
+def markdown(profile, table: list[dict], machine: dict) -> str:
+    lines = [
+        f"### Profile `{profile.name}`: {profile.obs_type} observations, {profile.n_demos} demos, "
+        f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",
+        "",
+        f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}.",
+        "",
+        "| task | policy | latent | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
+        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in table:
+        subtasks = ", ".join(f"{k} {m:.0f}±{s:.0f}" for k, (m, s) in row["subtask_pct"].items())
+        codebook = (
+            "-" if row["codebook_usage"] is None else f"{row['codebook_usage']:.2f} / {row['codebook_perplexity']:.1f}"
+        )
+        m, s = row["success_pct"]
+        lines.append(
+            f"| {row['task']} | {row['policy']} | {row['mode']} | {m:.0f} ± {s:.0f} | {subtasks} "
+            f"| {row['train_step_ms']:.0f} | {row['peak_rss_mb']:.0f} | {row['params'] / 1e6:.2f}M "
+            f"| {row['checkpoint_mb']:.1f} | {row['select_action_ms_p50']:.2f} / {row['select_action_ms_p95']:.2f} "
+            f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def figure(table: list[dict], path: Path, title: str) -> None:
+    """Success per task and subtask, QIL (each latent mode) beside ACT, with the spread as error bars."""
+    tasks = sorted({row["task"] for row in table})
+    variants = sorted({(row["policy"], row["mode"]) for row in table})
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
+    width = 0.8 / len(variants)
+    for ax, task in zip(axes[0], tasks, strict=True):
+        labels = [*SUBTASKS[task], "success"]
+        for i, (policy, mode) in enumerate(variants):
+            row = next(r for r in table if r["task"] == task and r["policy"] == policy and r["mode"] == mode)
+            values = [*row["subtask_pct"].values()]
+            means = [v[0] for v in values]
+            spreads = [v[1] for v in values]
+            means.append(row["success_pct"][0])
+            spreads.append(row["success_pct"][1])
+            xs = [j + (i - (len(variants) - 1) / 2) * width for j in range(len(labels))]
+            name = policy.upper() if policy == "act" else f"QIL ({mode})"
+            ax.bar(xs, means, width, yerr=spreads, capsize=3, label=name)
+        ax.set_xticks(range(len(labels)), labels, rotation=15)
+        ax.set_ylim(0, 105)
+        ax.set_title(task)
+        ax.set_ylabel("success %")
+    axes[0][0].legend(loc="lower left", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_report(profile, results: list[dict], machine: dict, out_dir: Path) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table = aggregate(results)
+    payload = {"profile": profile.name, "machine": machine, "rows": table, "runs": results}
+    (out_dir / f"{profile.name}.json").write_text(json.dumps(payload, indent=1))
+    (out_dir / f"{profile.name}.md").write_text(markdown(profile, table, machine))
+    figure(table, out_dir / f"{profile.name}.png", f"QIL vs ACT, profile {profile.name}")
+    print((out_dir / f"{profile.name}.md").read_text())

@@ -1,0 +1,122 @@
+"""QIL vs LeRobot's ACT on the Panda suite: `make bench [PROFILE=cpu|cpu-pixels|gpu]`.
+
+For each task of the profile: record the demos once, then for each policy and training seed train with
+lerobot-train, evaluate with lerobot-eval on seeds never used for the demos (QIL in both latent modes,
+from the same checkpoint) and time `select_action`. Every (profile, task, policy, seed) result is cached
+in `benchmarks/runs/<profile>/.../result.json`, so an interrupted run resumes where it stopped. The
+tables and the figure are written to `benchmarks/results/<profile>.{json,md,png}`.
+"""
+
+import argparse
+import json
+import platform
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import psutil
+from measure import BIN, ENV, lerobot_eval, lerobot_train, select_action_latency
+from profiles import PROFILES, Profile
+from report import write_report
+
+HERE = Path(__file__).resolve().parent
+POLICIES = ("act", "qil")
+
+
+def record_demos(profile: Profile, task: str, root: Path) -> Path:
+    cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(profile.n_demos)]
+    cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", profile.obs_type]
+    cmd += ["--seed", str(profile.demo_seed)]
+    if profile.image_size:
+        cmd += ["--height", str(profile.image_size[0]), "--width", str(profile.image_size[1])]
+    subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
+    return root
+
+
+def env_args(profile: Profile, task: str) -> list[str]:
+    args = ["--env.type=panda", f"--env.task={task}", f"--env.obs_type={profile.obs_type}"]
+    if profile.image_size:
+        args += [
+            f"--env.observation_height={profile.image_size[0]}",
+            f"--env.observation_width={profile.image_size[1]}",
+        ]
+    return args
+
+
+def train_one(profile: Profile, policy: str, seed: int, data: Path, run_dir: Path) -> dict:
+    args = [f"--policy.type={policy}", *profile.shared_args, f"--policy.device={profile.device}"]
+    args += [*(profile.qil_args if policy == "qil" else ()), "--policy.push_to_hub=false"]
+    args += [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--steps={profile.steps}"]
+    args += [f"--batch_size={profile.batch_size}", "--num_workers=0", f"--save_freq={profile.steps}"]
+    args += ["--env_eval_freq=0", f"--seed={seed}"]
+    if run_dir.exists():  # an interrupted training run: start it again (only finished runs are cached)
+        shutil.rmtree(run_dir)
+    return lerobot_train(args, run_dir)
+
+
+def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides: dict) -> dict:
+    args = [f"--policy.path={checkpoint}", f"--policy.device={profile.device}", *env_args(profile, task)]
+    args += [f"--policy.{k}={v}" for k, v in overrides.items()]
+    args += [f"--eval.n_episodes={profile.eval_episodes}", "--eval.batch_size=1", f"--seed={profile.eval_seed}"]
+    result = lerobot_eval(args, out)
+    episodes = [ep for t in result["eval_info"]["per_task"] for ep in t["metrics"]["per_episode"]]
+    return {
+        "success": [bool(ep["success"]) for ep in episodes],
+        "max_reward": [float(ep["max_reward"]) for ep in episodes],
+        "seeds": [ep["seed"] for ep in episodes],
+        "eval_wall_s": result["wall_s"],
+    }
+
+
+def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> dict:
+    """Train, evaluate and time one (task, policy, seed); cached in result.json."""
+    run_dir = HERE / "runs" / profile.name / task / f"{policy}_seed{seed}"
+    cached = run_dir / "result.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    print(f"[{profile.name}] {task} {policy} seed {seed}: training {profile.steps} steps", flush=True)
+    train = train_one(profile, policy, seed, data, run_dir / "train")
+    checkpoint = run_dir / "train" / "checkpoints" / "last" / "pretrained_model"
+    modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("recent_actions", "prior")}
+    evals, latency = {}, {}
+    for mode, overrides in modes.items():
+        print(f"[{profile.name}] {task} {policy} seed {seed}: evaluating ({mode})", flush=True)
+        evals[mode] = evaluate(profile, task, checkpoint, run_dir / f"eval_{mode}", overrides)
+        latency[mode] = select_action_latency(checkpoint, data, f"local/{data.name}", overrides)
+    result = {"task": task, "policy": policy, "seed": seed, "train": train, "eval": evals, "latency": latency}
+    cached.write_text(json.dumps(result, indent=1))
+    return result
+
+
+def machine() -> dict:
+    return {
+        "cpu": platform.processor() or platform.machine(),
+        "cores": psutil.cpu_count(),
+        "memory_gb": round(psutil.virtual_memory().total / 2**30, 1),
+        "python": platform.python_version(),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
+    parser.add_argument("--tasks", nargs="*", help="subset of the profile's tasks")
+    args = parser.parse_args()
+    profile = PROFILES[args.profile]
+    if profile.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
+    results = []
+    for task in args.tasks or profile.tasks:
+        data = record_demos(profile, task, HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_"))
+        for policy in POLICIES:
+            for seed in profile.train_seeds:
+                results.append(run_one(profile, task, policy, seed, data))
+    write_report(profile, results, machine(), HERE / "results")
+
+
+if __name__ == "__main__":
+    main()
