@@ -12,7 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
-from measure import lerobot_train, select_action_latency
+from measure import select_action_latency
 from profiles import PROFILES
 from run_benchmark import HERE, machine, record_demos, train_one
 
