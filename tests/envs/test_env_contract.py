@@ -9,12 +9,12 @@ import subprocess
 import sys
 
 import gymnasium as gym
+import lerobot_env_panda
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-
-import lerobot_env_panda
 from lerobot_env_panda.panda_env import CONTROL_HZ, HOME_QPOS, OBS_TYPES, PandaEnv
+
 from tests.envs.helpers import TASK_IDS
 
 

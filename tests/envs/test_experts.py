@@ -5,10 +5,10 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-
 from lerobot_env_panda.experts import make_expert
 from lerobot_env_panda.kinematics import ArmIK, down_rotation
 from lerobot_env_panda.panda_env import HOME_QPOS
+
 from tests.envs.helpers import TASK_IDS
 
 SEEDS = (0, 1, 2, 1000)

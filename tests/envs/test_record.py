@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from lerobot_env_panda.panda_env import CONTROL_HZ
 from lerobot_env_panda.tasks import TASKS
+
 from tests.envs.helpers import VENV_BIN, run_cli, subprocess_env
 
 RECORD = str(VENV_BIN / "lerobot-panda-record")

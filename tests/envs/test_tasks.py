@@ -5,7 +5,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-
 from lerobot_env_panda.panda_env import HOME_QPOS
 from lerobot_env_panda.tasks.base import sample_separated, yaw_quat
 from lerobot_env_panda.tasks.box_lid import CLOSED_ANGLE

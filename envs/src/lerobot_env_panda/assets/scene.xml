@@ -11,7 +11,7 @@
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="0"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.3 0.3 0.3" specular="0 0 0"/>
   </visual>
 
   <asset>
@@ -29,14 +29,14 @@
   </default>
 
   <worldbody>
-    <light name="key" pos="0.6 -0.6 1.6" dir="-0.3 0.5 -1" diffuse="0.6 0.6 0.6" castshadow="false"/>
+    <light name="key" pos="0.6 -0.6 1.6" dir="-0.3 0.5 -1" diffuse="0.5 0.5 0.5" castshadow="false"/>
     <light name="fill" pos="0.2 0.8 1.4" dir="0.2 -0.6 -1" diffuse="0.3 0.3 0.3" castshadow="false"/>
     <geom name="floor" type="plane" size="3 3 0.1" pos="0 0 -0.76" material="floor" contype="0" conaffinity="0"/>
     <geom name="table" type="box" size="0.55 0.6 0.38" pos="0.35 0 -0.38" material="table"
           contype="1" conaffinity="1" friction="1 0.005 0.0001"/>
     <body name="workspace" pos="0.5 0 0.05"/>
     <!-- top: straight down over the workspace, image "up" is +x (away from the robot). -->
-    <camera name="top" pos="0.5 0 1.05" xyaxes="0 -1 0 1 0 0" fovy="50"/>
+    <camera name="top" pos="0.5 0 0.9" xyaxes="0 -1 0 1 0 0" fovy="50"/>
     <!-- front: facing the robot from the far side of the table. -->
     <camera name="front" pos="1.25 0 0.6" mode="targetbody" target="workspace" fovy="45"/>
     <body name="robot_base" pos="0 0 0">

@@ -88,9 +88,7 @@ class WaypointExpert:
         return self.phases[self._index].name if 0 <= self._index < len(self.phases) else "done"
 
     def __call__(self, obs: object = None) -> np.ndarray:
-        while self._index < len(self.phases) and (
-            self._index < 0 or self._step >= self.phases[self._index].steps
-        ):
+        while self._index < len(self.phases) and (self._index < 0 or self._step >= self.phases[self._index].steps):
             self._begin_next_phase()
         if self._index < len(self.phases):
             phase = self.phases[self._index]

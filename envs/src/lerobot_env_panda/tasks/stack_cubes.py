@@ -93,9 +93,7 @@ class StackCubes(Task):
         }
 
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        return np.concatenate(
-            [data.qpos[self._pick_q : self._pick_q + 7], data.qpos[self._base_q : self._base_q + 7]]
-        )
+        return np.concatenate([data.qpos[self._pick_q : self._pick_q + 7], data.qpos[self._base_q : self._base_q + 7]])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {
