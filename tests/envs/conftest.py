@@ -37,5 +37,13 @@ def make_env():
 def tiny_act_state_policy(tmp_path_factory) -> Path:
     """A randomly initialised tiny ACT for ``StackCubes-v0`` with ``obs_type=state`` (14-d env state)."""
     out = tmp_path_factory.mktemp("tiny_act")
-    subprocess.run([sys.executable, "-c", TINY_ACT, str(out), "14"], env=subprocess_env(), check=True, timeout=120)
+    subprocess.run([sys.executable, "-c", TINY_ACT, str(out), "14", "0"], env=subprocess_env(), check=True, timeout=120)
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_act_pixel_policy(tmp_path_factory) -> Path:
+    """A randomly initialised tiny ACT (ResNet-18, no pretrained weights) on both 64x64 cameras + agent_pos."""
+    out = tmp_path_factory.mktemp("tiny_act_pixels")
+    subprocess.run([sys.executable, "-c", TINY_ACT, str(out), "0", "64"], env=subprocess_env(), check=True, timeout=120)
     return out

@@ -17,26 +17,26 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
-out, env_dim = sys.argv[1], int(sys.argv[2])
-inputs = {
-    "observation.state": PolicyFeature(FeatureType.STATE, (8,)),
-    "observation.environment_state": PolicyFeature(FeatureType.ENV, (env_dim,)),
-}
+out, env_dim, image_size = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+inputs = {"observation.state": PolicyFeature(FeatureType.STATE, (8,))}
+if env_dim:
+    inputs["observation.environment_state"] = PolicyFeature(FeatureType.ENV, (env_dim,))
+for cam in ("top", "front") if image_size else ():
+    inputs[f"observation.images.{cam}"] = PolicyFeature(FeatureType.VISUAL, (3, image_size, image_size))
 action = {"action": PolicyFeature(FeatureType.ACTION, (8,))}
 cfg = ACTConfig(
     dim_model=32, n_heads=2, dim_feedforward=64, n_encoder_layers=1, n_decoder_layers=1,
-    n_vae_encoder_layers=1, chunk_size=5, n_action_steps=5, latent_dim=8, use_vae=False,
-    pretrained_backbone_weights=None, device="cpu", push_to_hub=False,
-    input_features=inputs, output_features=action,
+    chunk_size=5, n_action_steps=5, use_vae=False, pretrained_backbone_weights=None,
+    device="cpu", push_to_hub=False, input_features=inputs, output_features=action,
 )
+def stat_shape(ft):
+    return (ft.shape[0], 1, 1) if ft.type is FeatureType.VISUAL else ft.shape
 stats = {
-    key: {"mean": torch.zeros(ft.shape), "std": torch.ones(ft.shape),
-          "min": -torch.ones(ft.shape), "max": torch.ones(ft.shape)}
+    key: {"mean": torch.zeros(stat_shape(ft)), "std": torch.ones(stat_shape(ft))}
     for key, ft in {**inputs, **action}.items()
 }
-policy = ACTPolicy(cfg)
 pre, post = make_pre_post_processors(cfg, dataset_stats=stats)
-for obj in (policy, pre, post):
+for obj in (ACTPolicy(cfg), pre, post):
     obj.save_pretrained(out)
 """
 

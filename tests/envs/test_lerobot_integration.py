@@ -108,6 +108,30 @@ def test_lerobot_eval_runs_a_tiny_act_on_the_suite(tiny_act_state_policy, tmp_pa
 
 
 @pytest.mark.slow
+def test_lerobot_eval_with_cameras_in_forkserver_workers(tiny_act_pixel_policy, tmp_path):
+    """Pixel observations through AsyncVectorEnv workers: each creates its own EGL context lazily."""
+    out = tmp_path / "eval"
+    run_cli(
+        [
+            str(VENV_BIN / "lerobot-eval"),
+            f"--policy.path={tiny_act_pixel_policy}",
+            "--policy.device=cpu",
+            "--env.type=panda",
+            "--env.task=BoxLid-v0",
+            "--env.observation_height=64",
+            "--env.observation_width=64",
+            "--env.episode_length=8",
+            "--eval.n_episodes=2",
+            "--eval.batch_size=2",
+            f"--output_dir={out}",
+        ],
+        cwd=tmp_path,
+    )
+    overall = json.loads((out / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 2 and len(overall["video_paths"]) == 2
+
+
+@pytest.mark.slow
 def test_lerobot_train_evaluates_on_the_suite_during_training(tmp_path):
     root = tmp_path / "demo"
     run_cli([str(VENV_BIN / "lerobot-panda-record"), "--task", "StackCubes-v0", "--episodes", "2",
