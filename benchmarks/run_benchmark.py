@@ -60,11 +60,11 @@ def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides
     args += [f"--policy.{k}={v}" for k, v in overrides.items()]
     args += [f"--eval.n_episodes={profile.eval_episodes}", "--eval.batch_size=1", f"--seed={profile.eval_seed}"]
     result = lerobot_eval(args, out)
-    episodes = [ep for t in result["eval_info"]["per_task"] for ep in t["metrics"]["per_episode"]]
+    metrics = [t["metrics"] for t in result["eval_info"]["per_task"]]
     return {
-        "success": [bool(ep["success"]) for ep in episodes],
-        "max_reward": [float(ep["max_reward"]) for ep in episodes],
-        "seeds": [ep["seed"] for ep in episodes],
+        "success": [bool(s) for m in metrics for s in m["successes"]],
+        "max_reward": [float(r) for m in metrics for r in m["max_rewards"]],
+        "first_seed": profile.eval_seed,
         "eval_wall_s": result["wall_s"],
     }
 
