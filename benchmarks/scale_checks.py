@@ -84,8 +84,11 @@ def markdown(r: dict) -> str:
         lines += [
             f"| recording ({SIZE}x{SIZE}, 2 cameras, videos) | episodes | frames | disk MB | peak RSS MB | wall s |",
             "|---|---|---|---|---|---|",
-            f"| 20 episodes | {a['episodes']} | {a['frames']} | {a['disk_mb']:.1f} | {a['peak_rss_mb']:.0f} | {a['wall_s']:.0f} |",
-            f"| 200 episodes | {b['episodes']} | {b['frames']} | {b['disk_mb']:.1f} | {b['peak_rss_mb']:.0f} | {b['wall_s']:.0f} |",
+            *(
+                f"| {x['episodes']} episodes | {x['episodes']} | {x['frames']} | {x['disk_mb']:.1f} "
+                f"| {x['peak_rss_mb']:.0f} | {x['wall_s']:.0f} |"
+                for x in (a, b)
+            ),
             "",
             f"Training on the 200-episode dataset: peak RSS {t['peak_rss_mb']:.0f} MB, while its decoded frames "
             f"would take {t['decoded_frames_mb']:.0f} MB; median step {t['step_ms']:.0f} ms (batch 8).",
@@ -96,7 +99,8 @@ def markdown(r: dict) -> str:
         s1, s8 = e["batch_1"]["successes"], e["batch_8"]["successes"]
         lines += [
             f"lerobot-eval, same {len(s1)} seeds: batch 1 success {100 * sum(s1) / len(s1):.0f}% "
-            f"({e['batch_1']['wall_s']:.0f} s), batch 8 {100 * sum(s8) / len(s8):.0f}% ({e['batch_8']['wall_s']:.0f} s); "
+            f"({e['batch_1']['wall_s']:.0f} s), batch 8 {100 * sum(s8) / len(s8):.0f}% "
+            f"({e['batch_8']['wall_s']:.0f} s); "
             f"per-episode outcomes identical: {e['same_per_episode']}.",
         ]
     return "\n".join(lines) + "\n"
