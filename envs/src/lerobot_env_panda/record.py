@@ -164,33 +164,34 @@ def check_compatible(root: Path, args: argparse.Namespace, features: dict[str, d
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
     features = dataset_features(args.task, args.obs_type, args.width, args.height)
-    dataset, state = open_dataset(args, features)
-    env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
-    start_count = dataset.meta.total_episodes
-    started = time.perf_counter()
-    discarded_now = 0
-    try:
-        with StopFlag() as stop, tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
-            while dataset.meta.total_episodes < args.episodes and not stop.requested:
-                seed = state["next_seed"]
-                frames, success = rollout(env, seed, args.max_steps)
-                state["next_seed"] = seed + 1
-                if stop.requested:
-                    break
-                if not success:
-                    state["discarded"] += 1
-                    discarded_now += 1
+    with StopFlag() as stop:
+        dataset, state = open_dataset(args, features)
+        env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
+        start_count = dataset.meta.total_episodes
+        started = time.perf_counter()
+        discarded_now = 0
+        try:
+            with tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
+                while dataset.meta.total_episodes < args.episodes and not stop.requested:
+                    seed = state["next_seed"]
+                    frames, success = rollout(env, seed, args.max_steps)
+                    if stop.requested:
+                        break
+                    state["next_seed"] = seed + 1
+                    if not success:
+                        state["discarded"] += 1
+                        discarded_now += 1
+                        _write_state(dataset.root, state)
+                        logger.warning("seed %d: the expert failed; episode discarded", seed)
+                        continue
                     _write_state(dataset.root, state)
-                    logger.warning("seed %d: the expert failed; episode discarded", seed)
-                    continue
-                _write_state(dataset.root, state)
-                for frame in frames:
-                    dataset.add_frame(frame)
-                dataset.save_episode()
-                bar.update(1)
-    finally:
-        dataset.finalize()
-        env.close()
+                    for frame in frames:
+                        dataset.add_frame(frame)
+                    dataset.save_episode()
+                    bar.update(1)
+        finally:
+            dataset.finalize()
+            env.close()
     return {
         "root": str(dataset.root),
         "episodes": dataset.meta.total_episodes,
