@@ -44,8 +44,12 @@ def main() -> None:
         policy.reset()  # clears the action queue and QIL's executed-action history
         done = False
         while not done:
-            batch = preprocess_observation({k: np.asarray(v)[None] if not isinstance(v, dict) else
-                                            {c: im[None] for c, im in v.items()} for k, v in obs.items()})
+            batch = preprocess_observation(
+                {
+                    k: np.asarray(v)[None] if not isinstance(v, dict) else {c: im[None] for c, im in v.items()}
+                    for k, v in obs.items()
+                }
+            )
             batch["task"] = [env.unwrapped.task_description]
             with torch.inference_mode():
                 action = postprocess(policy.select_action(preprocess(batch)))

@@ -60,7 +60,10 @@ def train(out: Path, data: Path, steps: int) -> Path:
         if step >= steps:
             print(f"training already finished ({step} steps)")
             return last / "pretrained_model"
-        run([str(BIN / "lerobot-train"), "--resume=true", f"--config_path={last}/pretrained_model/train_config.json"], log)
+        run(
+            [str(BIN / "lerobot-train"), "--resume=true", f"--config_path={last}/pretrained_model/train_config.json"],
+            log,
+        )
         return last / "pretrained_model"
     if (out / "train").exists():  # a run that died before its first checkpoint: nothing to keep
         shutil.rmtree(out / "train")
@@ -108,7 +111,7 @@ def main() -> None:
 
     eval_dir = args.out / "eval"
     evaluate = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu"]
-    evaluate += [f"--env.type=panda", f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}"]
+    evaluate += ["--env.type=panda", f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}"]
     evaluate += [f"--eval.n_episodes={args.eval_episodes}", "--eval.batch_size=2", "--seed=100000"]
     run([*evaluate, f"--output_dir={eval_dir}"], args.out / "eval.log")
 
