@@ -10,6 +10,7 @@ latency (QIL in both latent modes). Writes `benchmarks/results/policy_cost.{json
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 from measure import select_action_latency
@@ -37,7 +38,8 @@ def measure_profile(name: str, steps: int) -> list[dict]:
 
 def markdown(rows: list[dict], info: dict) -> str:
     lines = [
-        f"Machine: {info['cores']} cores, {info['memory_gb']} GB; each policy trained alone (no other job).",
+        f"Machine: {info['cores']} cores, {info['memory_gb']} GB, torch threads: {info['torch_threads']}. "
+        "The policies run one after the other, never two at once.",
         "",
         "| profile | policy | latent | params | step ms (median) | peak RSS MB | ckpt MB "
         "| select_action ms p50 / p95 | per-chunk ms p50 / p95 |",
@@ -57,10 +59,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profiles", nargs="*", default=["cpu", "cpu-pixels"])
     parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--report-only", action="store_true", help="rewrite the markdown from the saved json")
     args = parser.parse_args()
-    rows = [row for name in args.profiles for row in measure_profile(name, args.steps)]
-    info = machine()
     out = HERE / "results"
+    if args.report_only:
+        saved = json.loads((out / "policy_cost.json").read_text())
+        (out / "policy_cost.md").write_text(markdown(saved["rows"], saved["machine"]))
+        return
+    rows = [row for name in args.profiles for row in measure_profile(name, args.steps)]
+    info = {**machine(), "torch_threads": os.environ.get("OMP_NUM_THREADS", "default")}
     out.mkdir(exist_ok=True)
     (out / "policy_cost.json").write_text(json.dumps({"machine": info, "steps": args.steps, "rows": rows}, indent=1))
     (out / "policy_cost.md").write_text(markdown(rows, info))
