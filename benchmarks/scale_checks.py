@@ -50,8 +50,13 @@ def eval_agreement(checkpoint: Path, episodes: int) -> dict:
         args += ["--env.obs_type=state", f"--eval.n_episodes={episodes}", f"--eval.batch_size={batch}", "--seed=100000"]
         info = lerobot_eval(args, HERE / "runs" / "scale" / f"eval_batch{batch}")
         metrics = info["eval_info"]["per_task"][0]["metrics"]
-        out[f"batch_{batch}"] = {"successes": metrics["successes"], "wall_s": info["wall_s"]}
-    out["same_per_episode"] = out["batch_1"]["successes"] == out["batch_8"]["successes"]
+        out[f"batch_{batch}"] = {
+            "successes": metrics["successes"],
+            "max_rewards": metrics["max_rewards"],
+            "wall_s": info["wall_s"],
+        }
+    # Max staged reward too: with a weak policy successes alone could agree by being all zero.
+    out["same_per_episode"] = all(out["batch_1"][k] == out["batch_8"][k] for k in ("successes", "max_rewards"))
     return out
 
 
@@ -101,7 +106,9 @@ def markdown(r: dict) -> str:
             f"lerobot-eval, same {len(s1)} seeds: batch 1 success {100 * sum(s1) / len(s1):.0f}% "
             f"({e['batch_1']['wall_s']:.0f} s), batch 8 {100 * sum(s8) / len(s8):.0f}% "
             f"({e['batch_8']['wall_s']:.0f} s); "
-            f"per-episode outcomes identical: {e['same_per_episode']}.",
+            f"mean max reward {sum(e['batch_1']['max_rewards']) / len(s1):.2f} vs "
+            f"{sum(e['batch_8']['max_rewards']) / len(s8):.2f}; per-episode success and max reward identical: "
+            f"{e['same_per_episode']}.",
         ]
     return "\n".join(lines) + "\n"
 
