@@ -1,14 +1,18 @@
-"""``lerobot-panda-record``: a readable LeRobotDataset, resume, interruption safety, clear errors."""
+"""``lerobot-panda-record``: a readable LeRobotDataset, resume, interruption and kill safety, clear errors."""
 
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 from lerobot_env_panda.panda_env import CONTROL_HZ
 from lerobot_env_panda.tasks import TASKS
@@ -119,6 +123,128 @@ def test_interrupt_leaves_a_valid_dataset_that_resumes(tmp_path, sig):
     run_cli(record_args(root, episodes=n + 1))
     ds = load(root)
     assert ds.meta.total_episodes == n + 1 and len(ds) == sum(ds.meta.episodes["length"])
+
+
+def committed_episodes(root: Path) -> int:
+    state_file = root / "meta" / "panda_recorder.json"
+    return json.loads(state_file.read_text())["committed"]["episodes"] if state_file.is_file() else 0
+
+
+def kill_during_a_rollout(proc: subprocess.Popen, root: Path, after: int) -> int:
+    """SIGKILL the recorder in the rollout that follows ``after`` commits; return the commits then."""
+    deadline = time.monotonic() + 120
+    while committed_episodes(root) < after:
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"the recorder did not commit {after} episodes in time (exit code {proc.poll()})")
+        time.sleep(0.02)
+    time.sleep(0.3)  # past the publish and resume (~0.15 s), inside the next RingInsertion rollout (~0.6 s)
+    proc.kill()
+    proc.wait(timeout=30)
+    return committed_episodes(root)
+
+
+def assert_contiguous_expert_episodes(root: Path, task: str, episodes: int) -> None:
+    """Episodes 0..n-1, frame counts as in ``meta/episodes``, episode i from seed i (none lost, none repeated)."""
+    from lerobot_env_panda.panda_env import PandaEnv
+
+    ds = load(root)
+    meta = ds.meta.episodes
+    assert ds.meta.total_episodes == episodes and list(meta["episode_index"]) == list(range(episodes))
+    frames_per_episode = Counter(int(index) for index in ds.hf_dataset["episode_index"])
+    assert [frames_per_episode[i] for i in range(episodes)] == list(meta["length"])
+    env = PandaEnv(task, obs_type="state")
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=episode)
+        first = ds[meta["dataset_from_index"][episode]]
+        np.testing.assert_allclose(first["observation.environment_state"].numpy(), obs["environment_state"], atol=1e-6)
+
+
+@pytest.mark.slow
+def test_sigkill_mid_rollout_keeps_every_finished_episode_and_resumes(tmp_path):
+    root = tmp_path / "killed"
+    args = record_args(root, "RingInsertion-v0", episodes=500)
+    proc = subprocess.Popen(args, env=subprocess_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    n = kill_during_a_rollout(proc, root, after=2)
+    assert proc.returncode == -signal.SIGKILL
+    assert_contiguous_expert_episodes(root, "RingInsertion-v0", n)
+    result = run_cli(record_args(root, "RingInsertion-v0", episodes=n + 2))
+    assert "repaired" not in result.stderr  # a kill outside a publish leaves the root nothing to repair
+    assert_contiguous_expert_episodes(root, "RingInsertion-v0", n + 2)
+
+
+def leave_a_killed_staged_write(root: Path) -> None:
+    """What a kill while LeRobot writes episode 2 leaves: the staging mirror, a data file without footer."""
+    staging = root / ".panda_recorder_staging"
+    shutil.copytree(root / "meta", staging / "meta")
+    (staging / "data" / "chunk-000").mkdir(parents=True)
+    (staging / "data" / "chunk-000" / "file-002.parquet").write_bytes(b"PAR1 no footer")
+
+
+def leave_an_interrupted_publish(root: Path) -> None:
+    """What a kill between the last two renames of publishing episode 2 leaves: all but info.json."""
+    data = root / "data" / "chunk-000"
+    shutil.copyfile(data / "file-001.parquet", data / "file-002.parquet")
+    episodes_file = root / "meta" / "episodes" / "chunk-000" / "file-000.parquet"
+    table = pq.read_table(episodes_file)
+    extra = table.slice(1, 1)
+    extra = extra.set_column(extra.schema.get_field_index("episode_index"), "episode_index", pa.array([2]))
+    pq.write_table(pa.concat_tables([table, extra]), episodes_file)
+    (root / "meta" / "stats.json").write_text("{}")
+    shutil.copyfile(root / "meta" / "info.json", root / "meta" / "info.json.publishing")
+
+
+@pytest.mark.parametrize(
+    ("damage", "repaired"), [(leave_a_killed_staged_write, False), (leave_an_interrupted_publish, True)]
+)
+def test_rerun_resumes_after_a_kill_inside_a_write(state_dataset, tmp_path, caplog, damage, repaired):
+    from lerobot_env_panda.record import main
+
+    root = tmp_path / "damaged"
+    shutil.copytree(state_dataset, root)
+    damage(root)
+    assert load(root).meta.total_episodes == 2  # loads with the 2 committed episodes even so
+    main(record_args(root, episodes=3)[1:])
+    assert ("repaired what an interrupted publish left after the 2 committed episodes" in caplog.text) == repaired
+    ds = load(root)
+    assert ds.meta.total_episodes == 3 and list(ds.meta.episodes["episode_index"]) == [0, 1, 2]
+    assert len(ds) == sum(ds.meta.episodes["length"]) == ds.meta.total_frames
+    assert sorted(p.name for p in root.glob("data/*/*")) == [f"file-00{i}.parquet" for i in range(3)]
+    assert sorted(p.name for p in root.iterdir()) == ["data", "meta"]
+    assert not list(root.glob("meta/**/*.publishing"))
+    assert json.loads((root / "meta" / "panda_recorder.json").read_text())["next_seed"] == 13
+
+
+def missing_committed_data_file(root: Path) -> None:
+    (root / "data" / "chunk-000" / "file-000.parquet").unlink()
+
+
+def footerless_episode_list(root: Path) -> None:
+    """What a recorder that did not finalize after every episode left when killed mid-episode."""
+    episodes_file = root / "meta" / "episodes" / "chunk-000" / "file-000.parquet"
+    episodes_file.write_bytes(episodes_file.read_bytes()[:-100])
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (missing_committed_data_file, "committed file data/chunk-000/file-000.parquet is missing or unreadable"),
+        (footerless_episode_list, "LeRobot writes a parquet footer only when it finalizes"),
+    ],
+)
+def test_root_that_contradicts_its_commit_record_is_refused_untouched(state_dataset, tmp_path, capsys, damage, message):
+    from lerobot_env_panda.record import main
+
+    root = tmp_path / "broken"
+    shutil.copytree(state_dataset, root)
+    damage(root)
+    before = sorted((str(p), p.stat().st_mtime_ns) for p in root.rglob("*"))
+    with pytest.raises(SystemExit) as exit_info:
+        main(record_args(root, episodes=3)[1:])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"`--root` {root} cannot be resumed: " in err and message in err and "record into a new directory" in err
+    assert sorted((str(p), p.stat().st_mtime_ns) for p in root.rglob("*")) == before
 
 
 @pytest.mark.parametrize(

@@ -4,15 +4,20 @@
         --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
-``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` before an
-episode is written, so a resumed run never repeats one. Frames hold the observation before the
-action, the action, and the task's instruction as ``task``; fps is the env's control rate.
-Camera frames are encoded as videos (LeRobot's default codec).
+``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` with each
+commit, so a resumed run never repeats one and records what an uninterrupted run would have.
+Frames hold the observation before the action, the action, and the task's instruction as
+``task``; fps is the env's control rate. Camera frames are encoded as videos (LeRobot's
+default codec).
 
-Ctrl-C or SIGTERM stops after the episode being written (the unfinished rollout is dropped)
-and finalizes the dataset, so what is on disk is a valid dataset of the finished episodes.
-Rerunning with the same ``--root`` resumes up to ``--episodes``; a root that holds another
-task, other features or another fps, or that is not a dataset, is refused and left untouched.
+Each episode is written by LeRobot into a staging mirror inside the root, finalized there, then
+published into the root by renames and committed (see ``record_commit``), so the root loads
+with every finished episode at every instant but one rename per episode (~0.2 ms), whatever
+stops the recorder (nothing is fsynced, though: a power cut may lose more). Ctrl-C or SIGTERM
+stops after the episode being written (the unfinished rollout is dropped). Rerunning with the
+same ``--root`` repairs what an interrupted publish left and resumes up to ``--episodes``; a
+root that holds another task, other features or another fps, that is not a dataset of this
+recorder, or whose files contradict its commit record, is refused untouched.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import argparse
 import json
 import logging
 import re
+import shutil
 import signal
 import sys
 import time
@@ -33,12 +39,23 @@ from tqdm import tqdm
 
 from lerobot_env_panda.experts import make_expert
 from lerobot_env_panda.panda_env import CONTROL_HZ, OBS_TYPES, PandaEnv
+from lerobot_env_panda.record_commit import (
+    STATE_FILE,
+    UnrepairableRootError,
+    commit,
+    committed_record,
+    private_datasets_cache,
+    publish,
+    read_state,
+    repair,
+    stage,
+    write_json_atomically,
+)
 from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS
 from lerobot_env_panda.tasks import TASKS
 
 logger = logging.getLogger(__name__)
 
-STATE_FILE = "meta/panda_recorder.json"
 JOINT_NAMES = [name.removeprefix("robot:panda0_") for name in ARM_JOINTS]
 ROBOT_TYPE = "franka_panda_sim"
 
@@ -113,41 +130,39 @@ class StopFlag:
         print("\nstopping after the current episode (press again to abort now)", file=sys.stderr)
 
 
-def _read_state(root: Path) -> dict[str, Any]:
-    path = root / STATE_FILE
-    return json.loads(path.read_text()) if path.is_file() else {}
-
-
-def _write_state(root: Path, state: dict[str, Any]) -> None:
-    path = root / STATE_FILE
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(state, indent=2))
-    tmp.replace(path)
-
-
-def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> tuple[LeRobotDataset, dict[str, Any]]:
-    """Create the dataset at ``args.root`` or resume the compatible one there."""
+def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[str, Any]:
+    """Create the dataset at ``args.root``, or check and repair the one there; return the recorder state."""
     root: Path = args.root
-    info_path = root / "meta" / "info.json"
-    if root.exists() and not info_path.is_file():
+    if root.exists() and not (root / "meta" / "info.json").is_file():
         if any(root.iterdir()):
             raise RecorderError(f"`--root` {root} exists and is not a LeRobot dataset; choose a new directory")
         root.rmdir()
     if not root.exists():
-        dataset = LeRobotDataset.create(
+        LeRobotDataset.create(
             args.repo_id, fps=CONTROL_HZ, features=features, root=root, robot_type=ROBOT_TYPE, use_videos=True
-        )
+        ).finalize()
         state = {"task": args.task, "obs_type": args.obs_type, "next_seed": args.seed, "discarded": 0}
-        _write_state(root, state)
-        return dataset, state
-    check_compatible(root, args, features)
-    return LeRobotDataset.resume(args.repo_id, root=root), _read_state(root)
+        commit(root, state)
+        return state
+    state = read_state(root)
+    if not state:
+        raise RecorderError(
+            f"`--root` {root} holds a dataset without {STATE_FILE}, so lerobot-panda-record did not write it "
+            "(or was killed while creating it); choose a new directory"
+        )
+    record = committed_record(root, state)
+    check_compatible(root, args, features, state, record["info"])
+    try:
+        repair(root, record)
+    except UnrepairableRootError as e:
+        raise RecorderError(f"`--root` {root} cannot be resumed: {e}; record into a new directory") from e
+    return state
 
 
-def check_compatible(root: Path, args: argparse.Namespace, features: dict[str, dict]) -> None:
-    """Raise ``RecorderError`` unless the dataset at ``root`` can take more episodes of this run."""
-    info = json.loads((root / "meta" / "info.json").read_text())
-    state = _read_state(root)
+def check_compatible(
+    root: Path, args: argparse.Namespace, features: dict[str, dict], state: dict[str, Any], info: dict[str, Any]
+) -> None:
+    """Raise ``RecorderError`` unless the committed dataset at ``root`` can take more episodes of this run."""
     problems = []
     if state.get("task") != args.task:
         problems.append(f"task {state.get('task')!r} (asked {args.task!r})")
@@ -161,11 +176,37 @@ def check_compatible(root: Path, args: argparse.Namespace, features: dict[str, d
         raise RecorderError(f"`--root` {root} holds an incompatible dataset: " + "; ".join(problems))
 
 
+def write_episode(
+    staged: LeRobotDataset, frames: list[dict[str, Any]], root: Path, state: dict[str, Any], seed: int
+) -> None:
+    """Write one episode into the staging mirror ``staged``, finalize it, publish it into ``root``, commit.
+
+    Finalizing writes the parquet footers (LeRobot writes them only then); ``staged`` must be
+    resumed to take another episode.
+    """
+    for frame in frames:
+        staged.add_frame(frame)
+    staged.save_episode()
+    staged.finalize()
+    publish(root, staged.root)
+    state["next_seed"] = seed + 1
+    commit(root, state)
+
+
+def reopen(repo_id: str, staging: Path, datasets_cache: Path) -> LeRobotDataset:
+    """Resume the staging mirror for its next episode, dropping the last resume's cached arrow copies."""
+    shutil.rmtree(datasets_cache)
+    datasets_cache.mkdir()
+    return LeRobotDataset.resume(repo_id, root=staging)
+
+
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
     features = dataset_features(args.task, args.obs_type, args.width, args.height)
-    with StopFlag() as stop:
-        dataset, state = open_dataset(args, features)
+    with StopFlag() as stop, private_datasets_cache() as datasets_cache:
+        state = open_dataset(args, features)
+        staging = stage(args.root)
+        dataset = LeRobotDataset.resume(args.repo_id, root=staging)
         env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
         start_count = dataset.meta.total_episodes
         started = time.perf_counter()
@@ -177,23 +218,22 @@ def record(args: argparse.Namespace) -> dict[str, Any]:
                     frames, success = rollout(env, seed, args.max_steps)
                     if stop.requested:
                         break
-                    state["next_seed"] = seed + 1
                     if not success:
-                        state["discarded"] += 1
+                        state["next_seed"], state["discarded"] = seed + 1, state["discarded"] + 1
                         discarded_now += 1
-                        _write_state(dataset.root, state)
+                        write_json_atomically(args.root / STATE_FILE, state)
                         logger.warning("seed %d: the expert failed; episode discarded", seed)
                         continue
-                    _write_state(dataset.root, state)
-                    for frame in frames:
-                        dataset.add_frame(frame)
-                    dataset.save_episode()
+                    write_episode(dataset, frames, args.root, state, seed)
                     bar.update(1)
+                    if dataset.meta.total_episodes < args.episodes and not stop.requested:
+                        dataset = reopen(args.repo_id, staging, datasets_cache)
         finally:
             dataset.finalize()
             env.close()
+            shutil.rmtree(staging)
     return {
-        "root": str(dataset.root),
+        "root": str(args.root),
         "episodes": dataset.meta.total_episodes,
         "recorded_now": dataset.meta.total_episodes - start_count,
         "discarded_now": discarded_now,
