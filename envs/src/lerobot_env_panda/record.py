@@ -203,35 +203,45 @@ def reopen(repo_id: str, staging: Path, datasets_cache: Path) -> LeRobotDataset:
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
     features = dataset_features(args.task, args.obs_type, args.width, args.height)
-    with StopFlag() as stop, private_datasets_cache() as datasets_cache:
+    with StopFlag() as stop:
         state = open_dataset(args, features)
         staging = stage(args.root)
-        dataset = LeRobotDataset.resume(args.repo_id, root=staging)
-        env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
-        start_count = dataset.meta.total_episodes
-        started = time.perf_counter()
-        discarded_now = 0
         try:
-            with tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
-                while dataset.meta.total_episodes < args.episodes and not stop.requested:
-                    seed = state["next_seed"]
-                    frames, success = rollout(env, seed, args.max_steps)
-                    if stop.requested:
-                        break
-                    if not success:
-                        state["next_seed"], state["discarded"] = seed + 1, state["discarded"] + 1
-                        discarded_now += 1
-                        write_json_atomically(args.root / STATE_FILE, state)
-                        logger.warning("seed %d: the expert failed; episode discarded", seed)
-                        continue
-                    write_episode(dataset, frames, args.root, state, seed)
-                    bar.update(1)
-                    if dataset.meta.total_episodes < args.episodes and not stop.requested:
-                        dataset = reopen(args.repo_id, staging, datasets_cache)
+            with private_datasets_cache(staging) as datasets_cache:
+                return record_through(staging, datasets_cache, args, state, stop)
         finally:
-            dataset.finalize()
-            env.close()
             shutil.rmtree(staging)
+
+
+def record_through(
+    staging: Path, datasets_cache: Path, args: argparse.Namespace, state: dict[str, Any], stop: StopFlag
+) -> dict[str, Any]:
+    """The recording loop of :func:`record`, writing through the staging mirror ``staging``."""
+    dataset = LeRobotDataset.resume(args.repo_id, root=staging)
+    env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
+    start_count = dataset.meta.total_episodes
+    started = time.perf_counter()
+    discarded_now = 0
+    try:
+        with tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
+            while dataset.meta.total_episodes < args.episodes and not stop.requested:
+                seed = state["next_seed"]
+                frames, success = rollout(env, seed, args.max_steps)
+                if stop.requested:
+                    break
+                if not success:
+                    state["next_seed"], state["discarded"] = seed + 1, state["discarded"] + 1
+                    discarded_now += 1
+                    write_json_atomically(args.root / STATE_FILE, state)
+                    logger.warning("seed %d: the expert failed; episode discarded", seed)
+                    continue
+                write_episode(dataset, frames, args.root, state, seed)
+                bar.update(1)
+                if dataset.meta.total_episodes < args.episodes and not stop.requested:
+                    dataset = reopen(args.repo_id, staging, datasets_cache)
+    finally:
+        dataset.finalize()
+        env.close()
     return {
         "root": str(args.root),
         "episodes": dataset.meta.total_episodes,

@@ -20,8 +20,8 @@ restores the metadata from the commit record.
 Resuming after every episode has two costs that would grow with the dataset, kept flat here:
 every resume reads each ``meta/episodes`` file (~7 ms each, and each resume starts a new one),
 so :func:`compact_episode_metadata` folds them into one; and HF ``datasets`` caches an arrow copy
-of each file set it reads (62 MB over 200 episodes), so :func:`private_datasets_cache` keeps
-those copies in a temporary folder.
+of each file set it reads (62 MB over 200 episodes in ``~/.cache``), so
+:func:`private_datasets_cache` keeps those copies in the staging mirror.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ import contextlib
 import json
 import logging
 import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -133,15 +132,16 @@ def compact_episode_metadata(root: Path) -> None:
 
 
 @contextlib.contextmanager
-def private_datasets_cache() -> Iterator[Path]:
-    """Point HF ``datasets`` at a temporary cache folder (removed at exit) while recording."""
+def private_datasets_cache(staging: Path) -> Iterator[Path]:
+    """Point HF ``datasets`` at a cache folder inside ``staging`` (so it goes with it) while recording."""
+    folder = staging / "hf_datasets_cache"
+    folder.mkdir()
     previous = datasets.config.HF_DATASETS_CACHE
-    with tempfile.TemporaryDirectory(prefix="lerobot-panda-record-") as folder:
-        datasets.config.HF_DATASETS_CACHE = Path(folder)
-        try:
-            yield Path(folder)
-        finally:
-            datasets.config.HF_DATASETS_CACHE = previous
+    datasets.config.HF_DATASETS_CACHE = folder
+    try:
+        yield folder
+    finally:
+        datasets.config.HF_DATASETS_CACHE = previous
 
 
 def repair(root: Path, record: dict[str, Any]) -> None:
