@@ -11,7 +11,7 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.act.modeling_act import ACTPolicy, ACTTemporalEnsembler
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot.utils.device_utils import resolve_safetensors_device
 from safetensors.torch import load_model
 from torch import Tensor
@@ -139,8 +139,7 @@ class QILPolicy(ACTPolicy):
         return loss, loss_dict
 
     def _images(self, batch: dict[str, Tensor]) -> list[Tensor]:
-        if OBS_IMAGES in batch:
-            return list(batch[OBS_IMAGES])
+        """One (B, 3, H, W) tensor per configured camera, in config order."""
         return [batch[key] for key in self.config.image_features]
 
     def _recent_actions(self, batch: dict[str, Tensor], batch_size: int) -> Tensor:
