@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 from lerobot_env_panda.panda_env import HOME_QPOS
-from lerobot_env_panda.tasks.base import sample_separated, yaw_quat
+from lerobot_env_panda.tasks.base import yaw_quat
 from lerobot_env_panda.tasks.box_lid import CLOSED_ANGLE
-from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT
-from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, PICK_HALF, STABLE_STEPS
+from lerobot_env_panda.tasks.ring_insertion import JITTER, PEG_TOP, RING_HALF_HEIGHT, RING_SLOTS_X
+from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, BASE_REGION, PICK_HALF, PICK_REGION, STABLE_STEPS
 
 IDLE = np.append(HOME_QPOS, 1.0)  # arm at home, gripper open: nothing touches the objects
 
@@ -152,9 +152,33 @@ def test_ring_dropped_off_axis_jams_or_misses(make_env):
     assert not any(successes)
 
 
-def test_objects_are_placed_apart_and_reproducibly():
-    a = sample_separated(np.random.default_rng(7), 6, min_dist=0.11, x_range=(0.35, 0.65), y_range=(-0.27, 0.27))
-    b = sample_separated(np.random.default_rng(7), 6, min_dist=0.11, x_range=(0.35, 0.65), y_range=(-0.27, 0.27))
-    np.testing.assert_array_equal(a, b)
-    gaps = np.linalg.norm(a[:, None] - a[None], axis=-1) + np.eye(6)
-    assert gaps.min() >= 0.11
+def test_ring_layouts_shuffle_colours_over_slots_and_keep_objects_apart(make_env):
+    env = make_env("RingInsertion-v0")
+    red_ring_slots, red_stand_slots = set(), set()
+    for seed in range(30):
+        env.reset(seed=seed)
+        state = env._task.environment_state(env.model, env.data)
+        again = (env.reset(seed=seed), env._task.environment_state(env.model, env.data))[1]
+        np.testing.assert_array_equal(state, again)
+        xy = np.array(
+            [
+                env.data.xpos[env.model.body(f"{kind}_{c}").id][:2]
+                for kind in ("ring", "stand")
+                for c in ("red", "green", "blue")
+            ]
+        )
+        gaps = np.linalg.norm(xy[:, None] - xy[None], axis=-1) + np.eye(6)
+        assert gaps.min() >= RING_SLOTS_X[1] - RING_SLOTS_X[0] - 2 * np.sqrt(2) * JITTER
+        slot = lambda x: int(np.argmin(np.abs(np.array(RING_SLOTS_X) - x)))  # noqa: E731
+        red_ring_slots.add(slot(xy[0, 0]))
+        red_stand_slots.add(slot(xy[3, 0]))
+    assert red_ring_slots == red_stand_slots == {0, 1, 2}
+
+
+def test_cubes_stay_in_their_regions(make_env):
+    env = make_env("StackCubes-v0")
+    for seed in range(30):
+        env.reset(seed=seed)
+        for body, ((x0, x1), (y0, y1)) in (("cube_pick", PICK_REGION), ("cube_base", BASE_REGION)):
+            x, y = env.data.xpos[env.model.body(body).id][:2]
+            assert x0 - 1e-3 <= x <= x1 + 1e-3 and y0 - 1e-3 <= y <= y1 + 1e-3, (seed, body, x, y)

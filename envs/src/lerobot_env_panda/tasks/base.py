@@ -14,10 +14,6 @@ import numpy as np
 
 from lerobot_env_panda.scene import FINGER_BODIES
 
-# Objects are placed in this box (metres, robot base frame) unless a task says otherwise.
-WORKSPACE_X = (0.38, 0.62)
-WORKSPACE_Y = (-0.22, 0.22)
-
 
 class Task(abc.ABC):
     """One manipulation task.
@@ -79,27 +75,3 @@ def quat_yaw(quat: np.ndarray) -> float:
     """Yaw (rotation about +z) of the x axis of the frame ``quat`` (w, x, y, z)."""
     w, x, y, z = quat
     return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-
-
-def sample_separated(
-    rng: np.random.Generator,
-    n: int,
-    min_dist: float,
-    x_range: tuple[float, float] = WORKSPACE_X,
-    y_range: tuple[float, float] = WORKSPACE_Y,
-    max_tries: int = 200,
-) -> np.ndarray:
-    """Sample ``n`` xy points in the box, pairwise at least ``min_dist`` apart.
-
-    Points are drawn one at a time, each redrawn until it clears the ones before it; a
-    configuration that gets stuck is restarted. Deterministic for a given ``rng`` state.
-    """
-    for _ in range(max_tries):
-        points: list[np.ndarray] = []
-        for _ in range(max_tries):
-            candidate = np.array([rng.uniform(*x_range), rng.uniform(*y_range)])
-            if all(np.linalg.norm(candidate - p) >= min_dist for p in points):
-                points.append(candidate)
-                if len(points) == n:
-                    return np.array(points)
-    raise RuntimeError(f"could not place {n} objects {min_dist} m apart in {x_range} x {y_range}")

@@ -1,7 +1,8 @@
 """``BoxLid-v0``: grasp the handle of the open lid of a wooden box and close the lid.
 
 The box (14 x 18 x 8 cm, fixed to the table) stands with its opening towards the robot, at a
-random position and a random yaw in [-0.3, 0.3] rad. Its lid is hinged along the far top edge
+random position (x in [0.42, 0.52] m, y in [-0.08, 0.08] m: a 10 x 16 cm region, the size 30
+demonstrations cover) and a random yaw in [-0.3, 0.3] rad. Its lid is hinged along the far top edge
 (damping 0.05, friction loss 0.12: it stays where it is left) and starts open at a random angle
 in [1.4, 1.6] rad (about upright). A 4 x 3 x 1.2 cm handle tab sticks out of the lid's free
 edge; it is 3 cm wide along the hinge axis, so a vertical gripper pinching it lets it pivot
@@ -86,7 +87,7 @@ class BoxLid(Task):
         self._yaw = 0.0
 
     def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
-        x, y = rng.uniform(0.42, 0.52), rng.uniform(-0.15, 0.15)
+        x, y = rng.uniform(0.42, 0.52), rng.uniform(-0.08, 0.08)
         self._yaw = float(rng.uniform(-0.3, 0.3))
         model.body_pos[self._box] = [x, y, 0.0]
         model.body_quat[self._box] = yaw_quat(self._yaw)

@@ -4,7 +4,12 @@ Three rings (red, green, blue) lie flat on the table and three stands of the sam
 stand on it; the green and blue ones are distractors. A ring is a 12-gon of flat 1.6 cm-high
 box segments (outer diameter 6.3 cm, inner radius 18.5 mm, 30 g); a peg is a 2.8 cm-diameter
 cylinder rising to 8 cm from a 1 cm base disc, so a centred ring has 4.5 mm of clearance and
-really slides down. All six objects are placed at least 11 cm apart; rings get a random yaw.
+really slides down. The rings lie in a row of three slots left of the robot and the stands in a
+row of three slots on the right (``RING_SLOTS_X``, 12 cm apart), colours shuffled independently in
+each row, every object jittered by up to ``JITTER`` (1.5 cm) in x and y; rings get a random yaw in
+[-15, 15] deg, which covers every orientation of the 12-gon. So the red ring and the red stand can
+be in any of 3 x 3 slot pairs, a spread of layouts 30 demonstrations cover (a uniform 30 x 54 cm
+workspace, tried first, is far sparser than that).
 
 Subtasks:
 
@@ -21,7 +26,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.tasks.base import Task, sample_separated, yaw_quat
+from lerobot_env_panda.tasks.base import Task, yaw_quat
 
 COLOURS = {"red": "0.85 0.15 0.15 1", "green": "0.2 0.65 0.25 1", "blue": "0.2 0.35 0.85 1"}
 RING_SEGMENTS = 12
@@ -33,7 +38,9 @@ RING_OUTER = (RING_MID_RADIUS + RING_WALL) / np.cos(np.pi / RING_SEGMENTS)  # 31
 PEG_RADIUS = 0.014
 PEG_TOP = 0.08
 BASE_HALF_HEIGHT = 0.005
-WORKSPACE = ((0.35, 0.65), (-0.27, 0.27))
+RING_SLOTS_X = (0.38, 0.50, 0.62)  # slot centres (m) of both rows: neighbours are >= 9 cm apart after jitter
+RING_ROW_Y, STAND_ROW_Y = 0.15, -0.15
+JITTER = 0.015
 
 
 def _ring_xml(colour: str) -> str:
@@ -87,12 +94,15 @@ class RingInsertion(Task):
         self._ring_q = {c: model.joint(f"ring_{c}").qposadr[0] for c in COLOURS}
 
     def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
-        points = sample_separated(rng, 2 * len(COLOURS), min_dist=0.11, x_range=WORKSPACE[0], y_range=WORKSPACE[1])
-        yaws = rng.uniform(-np.pi, np.pi, size=len(COLOURS))
+        ring_slots, stand_slots = rng.permutation(len(COLOURS)), rng.permutation(len(COLOURS))
+        jitter = rng.uniform(-JITTER, JITTER, size=(2 * len(COLOURS), 2))
+        yaws = rng.uniform(-np.pi / RING_SEGMENTS, np.pi / RING_SEGMENTS, size=len(COLOURS))
         for i, colour in enumerate(COLOURS):
+            ring_xy = np.array([RING_SLOTS_X[ring_slots[i]], RING_ROW_Y]) + jitter[i]
+            stand_xy = np.array([RING_SLOTS_X[stand_slots[i]], STAND_ROW_Y]) + jitter[len(COLOURS) + i]
             adr = self._ring_q[colour]
-            data.qpos[adr : adr + 7] = [*points[i], RING_HALF_HEIGHT, *yaw_quat(yaws[i])]
-            model.body_pos[self._stands[colour]] = [*points[len(COLOURS) + i], 0.0]
+            data.qpos[adr : adr + 7] = [*ring_xy, RING_HALF_HEIGHT, *yaw_quat(yaws[i])]
+            model.body_pos[self._stands[colour]] = [*stand_xy, 0.0]
 
     def ring_on_peg(self, data: mujoco.MjData) -> bool:
         """The red ring is around the red peg: centred on its axis and well below its top."""

@@ -1,7 +1,11 @@
 """``StackCubes-v0``: pick the red cube and stack it on the green one.
 
-Objects: a red 4 cm cube (100 g) and a green 5 cm cube (200 g), both free bodies, placed at
-least 12 cm apart in the workspace with a random yaw in [-pi/4, pi/4].
+Objects: a red 4 cm cube (100 g) and a green 5 cm cube (200 g), both free bodies. The red cube's
+centre is uniform in a 14 x 14 cm square left of the robot (``PICK_REGION``), the green one's in
+the mirrored square on the right (``BASE_REGION``), each with a random yaw in [-15, 15] deg.
+Regions of this size are what ACT's simulated tasks use; they are what 30 demonstrations cover
+(with the whole 24 x 44 cm workspace and +-45 deg, policies trained on 30 demos grasped in 100%
+of the training layouts but 35% of new ones).
 
 Subtasks (judged from the simulator state):
 
@@ -19,10 +23,13 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.tasks.base import Task, sample_separated, yaw_quat
+from lerobot_env_panda.tasks.base import Task, yaw_quat
 
 PICK_HALF = 0.02
 BASE_HALF = 0.025
+PICK_REGION = ((0.43, 0.57), (0.05, 0.19))  # x and y ranges (m) of the red cube's centre
+BASE_REGION = ((0.43, 0.57), (-0.19, -0.05))  # of the green cube's: always >= 10 cm from the red one
+MAX_YAW = np.pi / 12
 STABLE_STEPS = 5  # 0.25 s at 20 Hz
 STILL_SPEED = 0.02  # m/s
 
@@ -65,8 +72,9 @@ class StackCubes(Task):
         self._still_steps = 0
 
     def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
-        (pick_xy, base_xy) = sample_separated(rng, 2, min_dist=0.12)
-        pick_yaw, base_yaw = rng.uniform(-np.pi / 4, np.pi / 4, size=2)
+        pick_xy = [rng.uniform(*PICK_REGION[0]), rng.uniform(*PICK_REGION[1])]
+        base_xy = [rng.uniform(*BASE_REGION[0]), rng.uniform(*BASE_REGION[1])]
+        pick_yaw, base_yaw = rng.uniform(-MAX_YAW, MAX_YAW, size=2)
         data.qpos[self._pick_q : self._pick_q + 7] = [*pick_xy, PICK_HALF, *yaw_quat(pick_yaw)]
         data.qpos[self._base_q : self._base_q + 7] = [*base_xy, BASE_HALF, *yaw_quat(base_yaw)]
         self._still_steps = 0
