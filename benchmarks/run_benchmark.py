@@ -48,7 +48,7 @@ def train_one(profile: Profile, policy: str, seed: int, data: Path, run_dir: Pat
     args = [f"--policy.type={policy}", *profile.shared_args, f"--policy.device={profile.device}"]
     args += [*(profile.qil_args if policy == "qil" else ()), "--policy.push_to_hub=false"]
     args += [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--steps={profile.steps}"]
-    args += [f"--batch_size={profile.batch_size}", "--num_workers=0", f"--save_freq={profile.steps}"]
+    args += [f"--batch_size={profile.batch_size}", "--num_workers=1", f"--save_freq={profile.steps}"]
     args += ["--env_eval_freq=0", f"--seed={seed}"]
     if run_dir.exists():  # an interrupted training run: start it again (only finished runs are cached)
         shutil.rmtree(run_dir)
@@ -58,7 +58,7 @@ def train_one(profile: Profile, policy: str, seed: int, data: Path, run_dir: Pat
 def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides: dict) -> dict:
     args = [f"--policy.path={checkpoint}", f"--policy.device={profile.device}", *env_args(profile, task)]
     args += [f"--policy.{k}={v}" for k, v in overrides.items()]
-    args += [f"--eval.n_episodes={profile.eval_episodes}", "--eval.batch_size=1", f"--seed={profile.eval_seed}"]
+    args += [f"--eval.n_episodes={profile.eval_episodes}", "--eval.batch_size=2", f"--seed={profile.eval_seed}"]
     result = lerobot_eval(args, out)
     metrics = [t["metrics"] for t in result["eval_info"]["per_task"]]
     return {

@@ -35,9 +35,9 @@ def make_env():
 
 @pytest.fixture(scope="session")
 def tiny_act_state_policy(tmp_path_factory) -> Path:
-    """A randomly initialised tiny ACT for ``StackCubes-v0`` with ``obs_type=state`` (14-d env state)."""
+    """A randomly initialised tiny ACT for ``StackCubes-v0`` with ``obs_type=state`` (7-d env state)."""
     out = tmp_path_factory.mktemp("tiny_act")
-    subprocess.run([sys.executable, "-c", TINY_ACT, str(out), "14", "0"], env=subprocess_env(), check=True, timeout=120)
+    subprocess.run([sys.executable, "-c", TINY_ACT, str(out), "7", "0"], env=subprocess_env(), check=True, timeout=120)
     return out
 
 

@@ -42,6 +42,25 @@ def test_expert_solves_the_task(make_env, task, seed):
     assert openings.min() < 0.9, "the gripper really closes"
 
 
+@pytest.mark.parametrize("task", TASK_IDS)
+def test_every_environment_state_dim_varies_over_demos(make_env, task):
+    """Mean/std normalization divides by each dim's std over the dataset: a dim that is constant up to
+    contact jitter (a resting object's height) would turn sub-millimetre noise into huge inputs."""
+    env = make_env(task)
+    states = []
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        expert = make_expert(env)
+        for _ in range(200):
+            states.append(obs["environment_state"])
+            obs, _, terminated, _, _ = env.step(expert(obs))
+            if terminated:
+                break
+    std = np.std(states, axis=0)
+    names = env.task_spec.env_state_names
+    assert std.min() > 1e-3, f"{task}: near-constant dims {[n for n, s in zip(names, std) if s <= 1e-3]}"
+
+
 def test_the_scene_has_no_welds_or_attachments(make_env):
     for task in TASK_IDS:
         env = make_env(task)

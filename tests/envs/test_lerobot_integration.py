@@ -50,14 +50,14 @@ def test_envconfig_is_registered_through_plugin_discovery():
     assert report["policy_features"] == {
         "action": [8],
         "observation.state": [8],
-        "observation.environment_state": [9],
+        "observation.environment_state": [8],
         "observation.images.top": [3, 24, 32],
         "observation.images.front": [3, 24, 32],
     }
     assert report["batch"] == {
         "observation.images.top": [1, 3, 24, 32],
         "observation.images.front": [1, 3, 24, 32],
-        "observation.environment_state": [1, 9],
+        "observation.environment_state": [1, 8],
         "observation.state": [1, 8],
     }
     assert report["max_steps"] == 9 and report["task"] == "BoxLid-v0"

@@ -5,6 +5,7 @@ latent modes and with vector envs."""
 import json
 
 import pytest
+from torchcodec.decoders import VideoDecoder
 
 from tests.conftest import TINY_POLICY_ARGS, run_cli
 
@@ -66,3 +67,27 @@ def test_lerobot_eval_runs_qil_on_the_panda_env(panda_checkpoint, tmp_path, sour
     metrics = info["per_task"][0]["metrics"]
     assert info["overall"]["n_episodes"] == 2 and len(metrics["successes"]) == 2
     assert all(0 <= reward <= 2 for reward in metrics["max_rewards"])  # staged reward: 2 subtasks
+
+
+def _eval_videos(checkpoint, out, batch_size) -> tuple[dict, list]:
+    run_cli(
+        ["lerobot-eval", f"--policy.path={checkpoint}", "--policy.device=cpu", "--env.type=panda"]
+        + ["--env.task=StackCubes-v0", "--env.obs_type=state", "--env.episode_length=15", "--eval.n_episodes=4"]
+        + [f"--eval.batch_size={batch_size}", "--seed=100000", f"--output_dir={out}"],
+        cwd=out.parent,
+    )
+    metrics = json.loads((out / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    return metrics, [VideoDecoder(path)[:].float() for path in metrics["video_paths"]]
+
+
+def test_eval_batch_size_does_not_change_the_episodes(panda_checkpoint, tmp_path):
+    """Episode i gets seed 100000 + i whatever the vector env size: the rendered rollouts (cube layout and
+    arm motion) and the rewards of 4 async envs match the one-env run episode by episode."""
+    one, one_videos = _eval_videos(panda_checkpoint, tmp_path / "one", 1)
+    four, four_videos = _eval_videos(panda_checkpoint, tmp_path / "four", 4)
+    assert one["sum_rewards"] == four["sum_rewards"] and one["successes"] == four["successes"]
+    assert len(one_videos) == len(four_videos) == 4
+    for a, b in zip(one_videos, four_videos, strict=True):
+        assert a.shape == b.shape and (a - b).abs().mean() < 0.5  # codec noise only
+    # ... and the comparison has power: different seeds render visibly different episodes.
+    assert (one_videos[0][-1] - one_videos[1][-1]).abs().mean() > 2

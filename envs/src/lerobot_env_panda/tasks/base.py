@@ -75,3 +75,8 @@ def quat_yaw(quat: np.ndarray) -> float:
     """Yaw (rotation about +z) of the x axis of the frame ``quat`` (w, x, y, z)."""
     w, x, y, z = quat
     return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def symmetric_yaw(quat: np.ndarray, period: float) -> float:
+    """Yaw of an object that looks the same every ``period`` radians, wrapped to [-period/2, period/2)."""
+    return float((quat_yaw(quat) + period / 2) % period - period / 2)

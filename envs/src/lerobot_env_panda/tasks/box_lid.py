@@ -13,7 +13,7 @@ Subtasks:
 - ``lid_grasped``: both fingers touch the lid (the tab).
 - ``lid_closed``: the hinge angle is below ``CLOSED_ANGLE`` (0.08 rad, 4.6 deg).
 
-``environment_state`` (9): box position (3, m; centre of its base), box yaw as sin and cos (2),
+``environment_state`` (8): box x, y (2, m; centre of its base), box yaw as sin and cos (2),
 hinge angle (1, rad, 0 = closed), handle tab centre position (3, m).
 """
 
@@ -68,7 +68,8 @@ class BoxLid(Task):
     instruction = "Grasp the handle of the box lid and close the lid."
     subtasks = ("lid_grasped", "lid_closed")
     env_state_names = (
-        *(f"box_pos_{a}" for a in "xyz"),
+        "box_pos_x",
+        "box_pos_y",
         "box_yaw_sin",
         "box_yaw_cos",
         "lid_angle",
@@ -103,7 +104,7 @@ class BoxLid(Task):
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         return np.concatenate(
             [
-                data.xpos[self._box],
+                data.xpos[self._box][:2],
                 [np.sin(self._yaw), np.cos(self._yaw), self.lid_angle(data)],
                 data.geom_xpos[self._tab],
             ]

@@ -17,8 +17,11 @@ Subtasks:
 - ``ring_inserted``: the red ring's centre is within 8 mm of the red peg's axis, it is at least
   2 cm below the peg's top (so the peg goes through it) and neither finger touches it.
 
-``environment_state`` (22): red ring position (3, m) and quaternion (4, w x y z), red stand
-position (3), green ring, blue ring, green stand, blue stand positions (3 each).
+``environment_state`` (14): red ring position (3, m) and yaw (1, rad, modulo the 12-gon's 30 deg
+symmetry), red stand x, y (2), green ring, blue ring, green stand, blue stand x, y (2 each).
+Only quantities that vary are observed: a resting object's height or tilt is constant up to
+contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
+0.1 mm settle at evaluation into a value of thousands (measured on an earlier layout).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.tasks.base import Task, yaw_quat
+from lerobot_env_panda.tasks.base import Task, symmetric_yaw, yaw_quat
 
 COLOURS = {"red": "0.85 0.15 0.15 1", "green": "0.2 0.65 0.25 1", "blue": "0.2 0.35 0.85 1"}
 RING_SEGMENTS = 12
@@ -79,9 +82,12 @@ class RingInsertion(Task):
     subtasks = ("ring_picked", "ring_inserted")
     env_state_names = (
         *(f"red_ring_pos_{a}" for a in "xyz"),
-        *(f"red_ring_quat_{a}" for a in "wxyz"),
-        *(f"red_stand_pos_{a}" for a in "xyz"),
-        *(f"{obj}_pos_{a}" for obj in ("green_ring", "blue_ring", "green_stand", "blue_stand") for a in "xyz"),
+        "red_ring_yaw",
+        *(
+            f"{obj}_pos_{a}"
+            for obj in ("red_stand", "green_ring", "blue_ring", "green_stand", "blue_stand")
+            for a in "xy"
+        ),
     )
 
     def objects_xml(self) -> str:
@@ -119,10 +125,12 @@ class RingInsertion(Task):
         }
 
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        adr = self._ring_q["red"]
-        others = [data.xpos[self._rings[c]] for c in ("green", "blue")]
+        ring = data.qpos[self._ring_q["red"] : self._ring_q["red"] + 7]
+        others = [data.xpos[self._stands["red"]]]
+        others += [data.xpos[self._rings[c]] for c in ("green", "blue")]
         others += [data.xpos[self._stands[c]] for c in ("green", "blue")]
-        return np.concatenate([data.qpos[adr : adr + 7], data.xpos[self._stands["red"]], *others])
+        yaw = symmetric_yaw(ring[3:], 2 * np.pi / RING_SEGMENTS)
+        return np.concatenate([ring[:3], [yaw], *(xyz[:2] for xyz in others)])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {

@@ -14,8 +14,11 @@ Subtasks (judged from the simulator state):
   bottom face on the top face within 1 cm), neither finger touches it, and both cubes have
   been still (< 2 cm/s) for ``STABLE_STEPS`` consecutive control steps.
 
-``environment_state`` (14): red cube position (3, m) and quaternion (4, w x y z), green cube
-position (3) and quaternion (4).
+``environment_state`` (7): red cube position (3, m) and yaw (1, rad, modulo the cube's 90 deg
+symmetry), green cube x, y (2, m) and yaw (1).
+Only quantities that vary are observed: a resting object's height or tilt is constant up to
+contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
+0.1 mm settle at evaluation into a value of thousands (measured on an earlier layout).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.tasks.base import Task, yaw_quat
+from lerobot_env_panda.tasks.base import Task, symmetric_yaw, yaw_quat
 
 PICK_HALF = 0.02
 BASE_HALF = 0.025
@@ -53,9 +56,10 @@ class StackCubes(Task):
     subtasks = ("cube_grasped", "cube_stacked")
     env_state_names = (
         *(f"red_cube_pos_{a}" for a in "xyz"),
-        *(f"red_cube_quat_{a}" for a in "wxyz"),
-        *(f"green_cube_pos_{a}" for a in "xyz"),
-        *(f"green_cube_quat_{a}" for a in "wxyz"),
+        "red_cube_yaw",
+        "green_cube_pos_x",
+        "green_cube_pos_y",
+        "green_cube_yaw",
     )
 
     def objects_xml(self) -> str:
@@ -101,7 +105,9 @@ class StackCubes(Task):
         }
 
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        return np.concatenate([data.qpos[self._pick_q : self._pick_q + 7], data.qpos[self._base_q : self._base_q + 7]])
+        pick, base = data.qpos[self._pick_q : self._pick_q + 7], data.qpos[self._base_q : self._base_q + 7]
+        yaws = [symmetric_yaw(q, np.pi / 2) for q in (pick[3:], base[3:])]
+        return np.array([*pick[:3], yaws[0], *base[:2], yaws[1]])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {
