@@ -28,7 +28,10 @@ class Profile:
     env_args: tuple[str, ...] = field(default_factory=tuple)
 
 
+# QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
+_NORMALIZE_ENV = '--policy.normalization_mapping={"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ENV": "MEAN_STD", "ACTION": "MEAN_STD"}'
 _SMALL = (
+    _NORMALIZE_ENV,
     "--policy.dim_model=128",
     "--policy.n_heads=4",
     "--policy.dim_feedforward=512",
@@ -72,6 +75,7 @@ PROFILES = {
         tasks=("StackCubes-v0",),
         obs_type="pixels_agent_pos",
         shared_args=(
+            _NORMALIZE_ENV,
             "--policy.chunk_size=50",
             "--policy.n_action_steps=25",
             "--policy.optimizer_lr=1e-4",

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, field
 
 from lerobot.configs import PreTrainedConfig
+from lerobot.configs.types import NormalizationMode
 from lerobot.policies.act.configuration_act import ACTConfig
 
 QUANTIZERS = ("vq", "ema", "fsq")
@@ -81,11 +82,21 @@ class QILConfig(ACTConfig):
     Defaults that depart from `ACTConfig`: `pretrained_backbone_weights` is None so a fresh offline machine
     can train (ImageNet weights are a download). To use them where torchvision has them cached, pass
     `--policy.pretrained_backbone_weights=ResNet18_Weights.IMAGENET1K_V1`. `kl_weight` is 0 because the
-    quantizer, not a Gaussian prior, is QIL's bottleneck.
+    quantizer, not a Gaussian prior, is QIL's bottleneck. `normalization_mapping` adds `"ENV":
+    MEAN_STD`: ACT's mapping has no ENV entry, so LeRobot feeds `observation.environment_state` raw (object
+    positions in metres with a spread of a few cm), and centimetre differences barely move the input.
     """
 
     pretrained_backbone_weights: str | None = None
     kl_weight: float = 0.0
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MEAN_STD,
+            "ENV": NormalizationMode.MEAN_STD,
+            "ACTION": NormalizationMode.MEAN_STD,
+        }
+    )
 
     # Quantizer.
     quantizer: str = "vq"

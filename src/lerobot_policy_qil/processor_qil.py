@@ -3,12 +3,17 @@
 The policy itself works in normalized space, including its history of executed actions.
 """
 
+import logging
 from typing import Any
 
 import torch
+from lerobot.configs.types import FeatureType, NormalizationMode
 from lerobot.processor import PolicyAction, PolicyProcessorPipeline, make_default_pre_post_processors
 
 from .configuration_qil import QILConfig
+
+logger = logging.getLogger(__name__)
+NEAR_CONSTANT_STD = 1e-5
 
 
 def make_qil_pre_post_processors(
@@ -19,4 +24,31 @@ def make_qil_pre_post_processors(
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
     """Return the (preprocessor, postprocessor) pair that LeRobot's factory saves beside the checkpoint."""
+    if dataset_stats is not None:
+        warn_near_constant_features(config, dataset_stats)
     return make_default_pre_post_processors(config, dataset_stats, normalizer_device=config.device)
+
+
+def warn_near_constant_features(config: QILConfig, dataset_stats: dict[str, dict[str, Any]]) -> list[str]:
+    """Warn about mean/std-normalized inputs whose dims vary, but by almost nothing, over the dataset.
+
+    Normalization divides by std + 1e-8: a dim that is constant up to simulator jitter (a resting
+    object's height) turns the slightest difference at deployment into inputs of thousands. A dim that
+    is exactly constant is harmless (it normalizes to 0). Returns the warnings.
+    """
+    found = []
+    for key, feature in config.input_features.items():
+        mode = config.normalization_mapping.get(feature.type.value)
+        if feature.type is FeatureType.VISUAL or mode is not NormalizationMode.MEAN_STD or key not in dataset_stats:
+            continue
+        stats = {k: torch.as_tensor(dataset_stats[key][k], dtype=torch.float64) for k in ("std", "min", "max")}
+        jitter = (stats["std"] < NEAR_CONSTANT_STD) & (stats["max"] > stats["min"])
+        for dim in jitter.nonzero().flatten().tolist():
+            found.append(f"{key}[{dim}] (std {stats['std'][dim].item():.1e})")
+    if found:
+        logger.warning(
+            "Near-constant inputs: %s. Mean/std normalization will amplify tiny deviations from the dataset into "
+            "huge values; drop these dims from the observation or give them a real spread.",
+            ", ".join(found),
+        )
+    return found

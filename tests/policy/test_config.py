@@ -5,6 +5,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.act.configuration_act import ACTConfig
 
 from lerobot_policy_qil import QILConfig
+from tests.conftest import tiny_config
 
 
 def test_registered_as_qil_and_built_on_act():
@@ -49,3 +50,22 @@ def test_invalid_combinations_fail_at_config_time(fields, message):
     with pytest.raises((ValueError, NotImplementedError)) as error:
         QILConfig(**fields)
     assert message in str(error.value)
+
+
+def test_near_constant_inputs_are_warned_about(caplog):
+    from lerobot_policy_qil import make_qil_pre_post_processors
+
+    config = tiny_config(with_image=False)
+
+    def stats(dim, std, lo, hi):
+        return {"mean": [0.0] * dim, "std": [std] * dim, "min": [lo] * dim, "max": [hi] * dim}
+
+    env = stats(6, 0.1, -1.0, 1.0)
+    env["std"][4], env["min"][4], env["max"][4] = 1e-8, 0.02483, 0.025  # a resting object's height
+    env["std"][5], env["min"][5], env["max"][5] = 0.0, 0.0, 0.0  # exactly constant: harmless
+    dataset_stats = {"observation.state": stats(8, 0.1, -1, 1), "observation.environment_state": env}
+    dataset_stats["action"] = stats(8, 0.1, -1, 1)
+    with caplog.at_level("WARNING"):
+        make_qil_pre_post_processors(config, dataset_stats)
+    assert "observation.environment_state[4] (std 1.0e-08)" in caplog.text
+    assert "environment_state[5]" not in caplog.text and "observation.state[" not in caplog.text
