@@ -4,6 +4,7 @@ QIL and ACT get exactly the same ACT fields (backbone, transformer sizes, chunki
 batch size, seeds); QIL adds only its own quantizer fields.
 """
 
+import json
 from dataclasses import dataclass, field
 
 TASKS = ("StackCubes-v0", "BoxLid-v0", "RingInsertion-v0")
@@ -29,7 +30,9 @@ class Profile:
 
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
-_NORMALIZE_ENV = '--policy.normalization_mapping={"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ENV": "MEAN_STD", "ACTION": "MEAN_STD"}'
+_NORMALIZE_ENV = "--policy.normalization_mapping=" + json.dumps(
+    dict.fromkeys(("VISUAL", "STATE", "ENV", "ACTION"), "MEAN_STD")
+)
 _SMALL = (
     _NORMALIZE_ENV,
     "--policy.dim_model=128",

@@ -58,7 +58,7 @@ def test_every_environment_state_dim_varies_over_demos(make_env, task):
                 break
     std = np.std(states, axis=0)
     names = env.task_spec.env_state_names
-    assert std.min() > 1e-3, f"{task}: near-constant dims {[n for n, s in zip(names, std) if s <= 1e-3]}"
+    assert std.min() > 1e-3, f"{task}: near-constant dims {[n for n, s in zip(names, std, strict=True) if s <= 1e-3]}"
 
 
 def test_the_scene_has_no_welds_or_attachments(make_env):
