@@ -94,7 +94,20 @@ def markdown(profile, table: list[dict], machine: dict) -> str:
             f"| {row['checkpoint_mb']:.1f} | {row['select_action_ms_p50']:.2f} / {row['select_action_ms_p95']:.2f} "
             f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + ratio_lines(table)) + "\n"
+
+
+def ratio_lines(table: list[dict]) -> list[str]:
+    """QIL / ACT per task and latent mode for the cost figures the issue's targets name (< 1 = QIL cheaper)."""
+    keys = ("train_step_ms", "peak_rss_mb", "select_action_ms_p50", "chunk_ms_p50")
+    lines = ["", "QIL / ACT (1.00 = equal, < 1 = QIL cheaper):", "", "| task | latent | " + " | ".join(keys) + " |"]
+    lines.append("|---|---|" + "---|" * len(keys))
+    for row in table:
+        act = next((r for r in table if r["task"] == row["task"] and r["policy"] == "act"), None)
+        if row["policy"] == "qil" and act is not None:
+            ratios = " | ".join(f"{row[k] / act[k]:.2f}" for k in keys)
+            lines.append(f"| {row['task']} | {row['mode']} | {ratios} |")
+    return lines
 
 
 def figure(table: list[dict], path: Path, title: str) -> None:
