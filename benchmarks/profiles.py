@@ -58,7 +58,7 @@ PROFILES = {
         obs_type="state",
         shared_args=_SMALL,
         qil_args=_QIL,
-        steps=6000,
+        steps=4000,
         batch_size=64,
         train_seeds=(1,),
     ),
