@@ -21,7 +21,8 @@ Subtasks:
 symmetry), red stand x, y (2), green ring, blue ring, green stand, blue stand x, y (2 each).
 Only quantities that vary are observed: a resting object's height or tilt is constant up to
 contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
-0.1 mm settle at evaluation into a value of thousands (measured on an earlier layout).
+0.1 mm settle at evaluation into a value of thousands (an earlier layout had the green cube's
+height in it: std 1.2e-8 over 30 demos, 0.1 mm lower after the first step at evaluation).
 """
 
 from __future__ import annotations
