@@ -40,7 +40,7 @@ demo: setup
 	$(BIN)/python examples/demo.py
 
 bench: setup
-	$(BIN)/python benchmarks/run_benchmark.py --profile $(or $(PROFILE),cpu)
+	$(BIN)/python benchmarks/run_benchmark.py --profile $(or $(PROFILE),cpu) $(if $(POLICIES),--policies $(POLICIES))
 
 clean:
 	rm -rf $(VENV) outputs

@@ -62,6 +62,17 @@ PROFILES = {
         batch_size=64,
         train_seeds=(1,),
     ),
+    # Ablation: the `cpu` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
+    "cpu-ema": Profile(
+        name="cpu-ema",
+        tasks=("StackCubes-v0",),
+        obs_type="state",
+        shared_args=_SMALL,
+        qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32"),
+        steps=4000,
+        batch_size=64,
+        train_seeds=(1,),
+    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),

@@ -102,6 +102,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
     parser.add_argument("--tasks", nargs="*", help="subset of the profile's tasks")
+    parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
     args = parser.parse_args()
     profile = PROFILES[args.profile]
     if profile.device == "cuda":
@@ -112,7 +113,7 @@ def main() -> None:
     results = []
     for task in args.tasks or profile.tasks:
         data = record_demos(profile, task, HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_"))
-        for policy in POLICIES:
+        for policy in args.policies:
             for seed in profile.train_seeds:
                 results.append(run_one(profile, task, policy, seed, data))
     write_report(profile, results, machine(), HERE / "results")
