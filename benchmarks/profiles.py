@@ -5,7 +5,7 @@ batch size, seeds); QIL adds only its own quantizer fields.
 """
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 TASKS = ("StackCubes-v0", "BoxLid-v0", "RingInsertion-v0")
 
@@ -51,27 +51,22 @@ _SMALL = (
 )
 _QIL = ("--policy.quantizer=vq", "--policy.codebook_size=32")
 
+_CPU = Profile(
+    name="cpu",
+    tasks=TASKS,
+    obs_type="state",
+    shared_args=_SMALL,
+    qil_args=_QIL,
+    steps=4000,
+    batch_size=64,
+    train_seeds=(1,),
+)
+
 PROFILES = {
-    "cpu": Profile(
-        name="cpu",
-        tasks=TASKS,
-        obs_type="state",
-        shared_args=_SMALL,
-        qil_args=_QIL,
-        steps=4000,
-        batch_size=64,
-        train_seeds=(1,),
-    ),
+    "cpu": _CPU,
     # Ablation: the `cpu` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
-    "cpu-ema": Profile(
-        name="cpu-ema",
-        tasks=("StackCubes-v0",),
-        obs_type="state",
-        shared_args=_SMALL,
-        qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32"),
-        steps=4000,
-        batch_size=64,
-        train_seeds=(1,),
+    "cpu-ema": replace(
+        _CPU, name="cpu-ema", tasks=("StackCubes-v0",), qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32")
     ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
