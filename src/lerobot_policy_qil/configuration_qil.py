@@ -78,10 +78,6 @@ class QILConfig(ACTConfig):
         style_kl_weight: Weight of the style latent's KL term (only for `style="latent"`).
         tasks: Task strings known to `style="task"`, in embedding order. Left empty, it is filled from the
             training dataset's metadata when the policy is built, then saved with the checkpoint.
-        observation_noise_std: Std of Gaussian noise added in training to the normalized
-            `observation.state` and `observation.environment_state` (so in units of the dataset std); 0
-            turns it off. With few demonstrations each object layout is one point the decoder can memorise;
-            noise makes it fit a smooth map from object poses to actions that holds between the layouts.
 
     Defaults that depart from `ACTConfig`: `pretrained_backbone_weights` is None so a fresh offline machine
     can train (ImageNet weights are a download). To use them where torchvision has them cached, pass
@@ -123,9 +119,6 @@ class QILConfig(ACTConfig):
     style_kl_weight: float = 10.0
     tasks: list[str] = field(default_factory=list)
 
-    # Regularisation.
-    observation_noise_std: float = 0.0
-
     def __post_init__(self):
         super().__post_init__()
         _check_choice("quantizer", self.quantizer, QUANTIZERS)
@@ -156,7 +149,6 @@ class QILConfig(ACTConfig):
             "prior_weight",
             "style_kl_weight",
             "dead_code_threshold",
-            "observation_noise_std",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:

@@ -39,7 +39,6 @@ def test_fsq_codebook_size_is_product_of_levels():
         ({"reconstruction_loss": "huber"}, "`reconstruction_loss` must be one of"),
         ({"latent_source": "prior", "prior_weight": 0.0}, "`prior_weight` is 0"),
         ({"quantization_weight": -1.0}, "`quantization_weight` (-1.0) must be a finite number >= 0"),
-        ({"observation_noise_std": -0.1}, "`observation_noise_std` (-0.1) must be a finite number >= 0"),
         ({"kl_weight": float("nan")}, "`kl_weight`"),
         ({"ema_decay": 1.0}, "`ema_decay` (1.0) must be in (0, 1)"),
         ({"use_vae": False}, "`use_vae` must be True"),

@@ -174,21 +174,3 @@ def test_backbone_gets_its_own_learning_rate_group():
     assert sum(p.numel() for g in groups for p in g["params"]) == sum(
         p.numel() for p in policy.parameters() if p.requires_grad
     )
-
-
-def test_observation_noise_perturbs_only_state_vectors_in_training():
-    policy = QILPolicy(tiny_config(observation_noise_std=0.5)).train()
-    batch = random_batch(policy.config, batch_size=256)
-    state_before = batch["observation.state"].clone()
-    noisy = policy._add_observation_noise(batch)
-    assert torch.equal(batch["observation.state"], state_before)  # the caller's batch is not modified
-    for key in ("observation.state", "observation.environment_state"):
-        assert torch.std(noisy[key] - batch[key]).item() == pytest.approx(0.5, rel=0.1)
-    for key in ("observation.images.top", "action", "action_is_pad"):
-        assert noisy[key] is batch[key]
-
-    policy.forward(batch)  # k-means initialises the codebook on the first batch; copy it afterwards
-    quiet = QILPolicy(tiny_config(observation_noise_std=0.0))
-    quiet.load_state_dict(policy.state_dict())
-    policy.eval(), quiet.eval()
-    assert policy.forward(batch)[0].item() == pytest.approx(quiet.forward(batch)[0].item())  # no noise in eval
