@@ -68,7 +68,8 @@ PROFILES = {
     "cpu-ema": replace(
         _CPU, name="cpu-ema", tasks=("StackCubes-v0",), qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32")
     ),
-    # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30 (`make bench PROFILE=cpu-100demos`).
+    # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30
+    # (`make bench PROFILE=cpu-100demos`).
     "cpu-100demos": replace(_CPU, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100),
     "cpu-pixels": Profile(
         name="cpu-pixels",
