@@ -71,6 +71,10 @@ PROFILES = {
     # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30
     # (`make bench PROFILE=cpu-100demos`).
     "cpu-100demos": replace(_CPU, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100),
+    # Ablation on that data: QIL with ACT's kl_weight (beta = 10, Eq. 15) before quantizing.
+    "cpu-100demos-kl10": replace(
+        _CPU, name="cpu-100demos-kl10", tasks=("StackCubes-v0",), n_demos=100, qil_args=(*_QIL, "--policy.kl_weight=10")
+    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),
