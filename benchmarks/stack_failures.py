@@ -1,0 +1,131 @@
+"""Where a StackCubes-v0 checkpoint fails: on the demos' own layouts vs on unseen ones.
+
+Rolls the checkpoint out in a hand-written loop (LeRobot's `make_policy` + processors, as
+`examples/5_control_loop.py`) and classifies every episode from the simulator state:
+
+- `stacked`: success;
+- `on top, off-centre`: released on the green cube but more than 1.5 cm off its centre;
+- `fell off`: released too far off, the red cube ended on the table;
+- `not grasped`: the red cube was never lifted in the fingers.
+
+It also records how far (cm) the red cube's centre was from the green one's, horizontally, at release
+(the first step after the grasp with an open-gripper command while the cube is still high). Results in
+`benchmarks/results/stack_failures_<name>.{json,md,png}`.
+
+    python benchmarks/stack_failures.py --checkpoint outputs/demo/train/checkpoints/last/pretrained_model
+"""
+
+import argparse
+import collections
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import matplotlib
+import numpy as np
+import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.envs.utils import preprocess_observation
+from lerobot.policies.factory import make_policy, make_pre_post_processors
+from lerobot.utils.import_utils import register_third_party_plugins
+from tqdm import tqdm
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+register_third_party_plugins()
+from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
+
+HERE = Path(__file__).parent
+TASK = "StackCubes-v0"
+OUTCOMES = ("stacked", "on top, off-centre", "fell off", "not grasped")
+
+
+def rollout(policy, pre, post, env, seed: int) -> dict:
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    release_offset, done, info = None, False, {}
+    while not done:
+        batch = preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()})
+        batch["task"] = [env.unwrapped.task_description]
+        with torch.inference_mode():
+            action = post(policy.select_action(pre(batch)))[0].numpy()
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        state = env.unwrapped.privileged_state()
+        lifted = state["pick_pos"][2] > 0.04
+        if release_offset is None and info["subtasks"]["cube_grasped"] and action[7] > 0.5 and lifted:
+            release_offset = 100 * float(np.linalg.norm(state["pick_pos"][:2] - state["base_pos"][:2]))
+    if info["is_success"]:
+        outcome = "stacked"
+    elif not info["subtasks"]["cube_grasped"]:
+        outcome = "not grasped"
+    else:
+        outcome = "on top, off-centre" if state["pick_pos"][2] > 0.06 else "fell off"
+    return {"seed": seed, "outcome": outcome, "release_offset_cm": release_offset}
+
+
+def run(checkpoint: str, seeds: range) -> list[dict]:
+    cfg = PreTrainedConfig.from_pretrained(checkpoint)
+    cfg.pretrained_path, cfg.device = checkpoint, "cpu"
+    env_cfg = PandaEnvConfig(task=TASK, obs_type="state")
+    policy = make_policy(cfg, env_cfg=env_cfg)
+    pre, post = make_pre_post_processors(cfg, pretrained_path=checkpoint)
+    env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state", max_episode_steps=env_cfg.episode_length)
+    try:
+        return [rollout(policy, pre, post, env, s) for s in tqdm(seeds, desc=f"seeds {seeds.start}+")]
+    finally:
+        env.close()
+
+
+def summary(episodes: list[dict]) -> dict:
+    counts = collections.Counter(e["outcome"] for e in episodes)
+    offsets = [e["release_offset_cm"] for e in episodes if e["release_offset_cm"] is not None]
+    return {
+        "episodes": len(episodes),
+        "outcomes": {o: counts[o] for o in OUTCOMES},
+        "release_offset_cm_median": float(np.median(offsets)) if offsets else None,
+        "release_offset_cm_p90": float(np.percentile(offsets, 90)) if offsets else None,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", required=True)
+    parser.add_argument("--name", default="demo", help="suffix of the results files")
+    parser.add_argument("--demo-seeds", type=int, default=30, help="the demos used seeds 0..N-1")
+    parser.add_argument("--unseen-episodes", type=int, default=50, help="unseen seeds from 100000")
+    args = parser.parse_args()
+    sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
+    episodes = {name: run(args.checkpoint, seeds) for name, seeds in sets.items()}
+    summaries = {name: summary(eps) for name, eps in episodes.items()}
+    result = {"checkpoint": args.checkpoint, "summary": summaries, "episodes": episodes}
+    out = HERE / "results" / f"stack_failures_{args.name}"
+    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
+
+    lines = [f"# StackCubes-v0 failure modes: `{args.checkpoint}`", "", "| layouts | episodes | "]
+    lines[-1] += " | ".join(OUTCOMES) + " | release offset cm median / p90 |"
+    lines.append("|---" * (len(OUTCOMES) + 3) + "|")
+    for name, s in result["summary"].items():
+        cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
+        lines.append(
+            f"| {name} | {s['episodes']} | {cells} | "
+            f"{s['release_offset_cm_median']:.2f} / {s['release_offset_cm_p90']:.2f} |"
+        )
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for name, eps in episodes.items():
+        offsets = [e["release_offset_cm"] for e in eps if e["release_offset_cm"] is not None]
+        ax.hist(offsets, bins=np.arange(0, 6.25, 0.25), alpha=0.6, label=name)
+    ax.axvline(1.5, color="k", ls="--", lw=1, label="success tolerance (1.5 cm)")
+    ax.set_xlabel("red-green centre distance at release (cm)")
+    ax.set_ylabel("episodes")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out.with_suffix(".png"), dpi=120)
+
+
+if __name__ == "__main__":
+    main()
