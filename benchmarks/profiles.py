@@ -75,6 +75,13 @@ PROFILES = {
     "cpu-100demos-kl10": replace(
         _CPU, name="cpu-100demos-kl10", tasks=("StackCubes-v0",), n_demos=100, qil_args=(*_QIL, "--policy.kl_weight=10")
     ),
+    # The same with the cpu profile's 30 demos, RingInsertion first (QIL's largest gap to ACT there).
+    "cpu-kl10": replace(
+        _CPU,
+        name="cpu-kl10",
+        tasks=("RingInsertion-v0", "StackCubes-v0"),
+        qil_args=(*_QIL, "--policy.kl_weight=10"),
+    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),
