@@ -62,6 +62,9 @@ _CPU = Profile(
     train_seeds=(1,),
 )
 
+_CPU_100 = replace(_CPU, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100)
+_QIL_KL10 = (*_QIL, "--policy.kl_weight=10")
+
 PROFILES = {
     "cpu": _CPU,
     # Ablation: the `cpu` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
@@ -70,18 +73,11 @@ PROFILES = {
     ),
     # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30
     # (`make bench PROFILE=cpu-100demos`).
-    "cpu-100demos": replace(_CPU, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100),
+    "cpu-100demos": _CPU_100,
     # Ablation on that data: QIL with ACT's kl_weight (beta = 10, Eq. 15) before quantizing.
-    "cpu-100demos-kl10": replace(
-        _CPU, name="cpu-100demos-kl10", tasks=("StackCubes-v0",), n_demos=100, qil_args=(*_QIL, "--policy.kl_weight=10")
-    ),
+    "cpu-100demos-kl10": replace(_CPU_100, name="cpu-100demos-kl10", qil_args=_QIL_KL10),
     # The same with the cpu profile's 30 demos, RingInsertion first (QIL's largest gap to ACT there).
-    "cpu-kl10": replace(
-        _CPU,
-        name="cpu-kl10",
-        tasks=("RingInsertion-v0", "StackCubes-v0"),
-        qil_args=(*_QIL, "--policy.kl_weight=10"),
-    ),
+    "cpu-kl10": replace(_CPU, name="cpu-kl10", tasks=("RingInsertion-v0", "StackCubes-v0"), qil_args=_QIL_KL10),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),

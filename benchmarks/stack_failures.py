@@ -35,10 +35,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
 from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
+from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, PICK_HALF  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "StackCubes-v0"
 OUTCOMES = ("stacked", "on top, off-centre", "fell off", "not grasped")
+LIFTED_Z = PICK_HALF + 0.02  # red cube centre 2 cm off the table: still in the air when the gripper opens
+ON_TOP_Z = 2 * BASE_HALF + PICK_HALF - 0.01  # red cube centre within 1 cm of resting on the green cube
 
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
@@ -53,7 +56,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
         state = env.unwrapped.privileged_state()
-        lifted = state["pick_pos"][2] > 0.04
+        lifted = state["pick_pos"][2] > LIFTED_Z
         if release_offset is None and info["subtasks"]["cube_grasped"] and action[7] > 0.5 and lifted:
             release_offset = 100 * float(np.linalg.norm(state["pick_pos"][:2] - state["base_pos"][:2]))
     if info["is_success"]:
@@ -61,11 +64,12 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
     elif not info["subtasks"]["cube_grasped"]:
         outcome = "not grasped"
     else:
-        outcome = "on top, off-centre" if state["pick_pos"][2] > 0.06 else "fell off"
+        outcome = "on top, off-centre" if state["pick_pos"][2] > ON_TOP_Z else "fell off"
     return {"seed": seed, "outcome": outcome, "release_offset_cm": release_offset}
 
 
-def run(checkpoint: str, seeds: range) -> list[dict]:
+def run(checkpoint: str, seed_sets: dict[str, range]) -> dict[str, list[dict]]:
+    """Load the checkpoint and the env once, roll out every seed of every set."""
     cfg = PreTrainedConfig.from_pretrained(checkpoint)
     cfg.pretrained_path, cfg.device = checkpoint, "cpu"
     env_cfg = PandaEnvConfig(task=TASK, obs_type="state")
@@ -73,9 +77,16 @@ def run(checkpoint: str, seeds: range) -> list[dict]:
     pre, post = make_pre_post_processors(cfg, pretrained_path=checkpoint)
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state", max_episode_steps=env_cfg.episode_length)
     try:
-        return [rollout(policy, pre, post, env, s) for s in tqdm(seeds, desc=f"seeds {seeds.start}+")]
+        return {
+            name: [rollout(policy, pre, post, env, s) for s in tqdm(seeds, desc=name)]
+            for name, seeds in seed_sets.items()
+        }
     finally:
         env.close()
+
+
+def _cm(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
 
 
 def summary(episodes: list[dict]) -> dict:
@@ -97,7 +108,7 @@ def main() -> None:
     parser.add_argument("--unseen-episodes", type=int, default=50, help="unseen seeds from 100000")
     args = parser.parse_args()
     sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
-    episodes = {name: run(args.checkpoint, seeds) for name, seeds in sets.items()}
+    episodes = run(args.checkpoint, sets)
     summaries = {name: summary(eps) for name, eps in episodes.items()}
     result = {"checkpoint": args.checkpoint, "summary": summaries, "episodes": episodes}
     out = HERE / "results" / f"stack_failures_{args.name}"
@@ -106,11 +117,11 @@ def main() -> None:
     lines = [f"# StackCubes-v0 failure modes: `{args.checkpoint}`", "", "| layouts | episodes | "]
     lines[-1] += " | ".join(OUTCOMES) + " | release offset cm median / p90 |"
     lines.append("|---" * (len(OUTCOMES) + 3) + "|")
-    for name, s in result["summary"].items():
+    for name, s in summaries.items():
         cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
         lines.append(
             f"| {name} | {s['episodes']} | {cells} | "
-            f"{s['release_offset_cm_median']:.2f} / {s['release_offset_cm_p90']:.2f} |"
+            f"{_cm(s['release_offset_cm_median'])} / {_cm(s['release_offset_cm_p90'])} |"
         )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
