@@ -99,7 +99,9 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
 
 
-def select_action_latency(checkpoint: Path, dataset_root: Path, repo_id: str, overrides: dict, chunks: int = 6) -> dict:
+def select_action_latency(
+    checkpoint: Path, dataset_root: Path, repo_id: str, overrides: dict, chunks: int = 50
+) -> dict:
     """Time `policy.select_action` on normalized dataset observations (policy only, processors excluded).
 
     Returns p50/p95 per control step (every call) and per chunk (the calls that ran the network).

@@ -63,21 +63,29 @@ _CPU = Profile(
 )
 
 _CPU_100 = replace(_CPU, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100)
+# The ablations below ran before kl_weight's default became 10 (ACT's): they name the value they ran with,
+# so their cached results still describe their profile.
+_QIL_KL0 = (*_QIL, "--policy.kl_weight=0")
 _QIL_KL10 = (*_QIL, "--policy.kl_weight=10")
 
 PROFILES = {
     "cpu": _CPU,
     # Ablation: the `cpu` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
     "cpu-ema": replace(
-        _CPU, name="cpu-ema", tasks=("StackCubes-v0",), qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32")
+        _CPU,
+        name="cpu-ema",
+        tasks=("StackCubes-v0",),
+        qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32", "--policy.kl_weight=0"),
     ),
-    # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30
+    # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30, QIL with kl_weight=0
     # (`make bench PROFILE=cpu-100demos`).
-    "cpu-100demos": _CPU_100,
-    # Ablation on that data: QIL with ACT's kl_weight (beta = 10, Eq. 15) before quantizing.
+    "cpu-100demos": replace(_CPU_100, qil_args=_QIL_KL0),
+    # Ablation on that data: QIL with ACT's kl_weight (beta = 10, Eq. 15) before quantizing (now the default).
     "cpu-100demos-kl10": replace(_CPU_100, name="cpu-100demos-kl10", qil_args=_QIL_KL10),
     # The same with the cpu profile's 30 demos, RingInsertion first (QIL's largest gap to ACT there).
     "cpu-kl10": replace(_CPU, name="cpu-kl10", tasks=("RingInsertion-v0", "StackCubes-v0"), qil_args=_QIL_KL10),
+    # Data scaling on RingInsertion, both policies at today's defaults (`make bench PROFILE=cpu-100demos-ring`).
+    "cpu-100demos-ring": replace(_CPU_100, name="cpu-100demos-ring", tasks=("RingInsertion-v0",)),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),

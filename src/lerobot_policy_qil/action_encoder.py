@@ -1,7 +1,7 @@
 """The BERT-like action-chunk encoder q_phi of Eq. 7: an action chunk -> continuous latent `z_c`.
 
 Tokens are [cls, a_1, ..., a_k] with fixed sinusoidal positions; the cls output is projected to `z_c`
-(or to mu and log sigma^2 when `kl_weight > 0`), and, for `style="latent"`, to the style latent's mu and
+(or to mu and log sigma^2 when `kl_weight > 0`, the default), and, for `style="latent"`, to the style latent's mu and
 log sigma^2 as well. The transformer layers are LeRobot's ACT encoder layers.
 """
 

@@ -53,9 +53,10 @@ class QILConfig(ACTConfig):
         dead_code_threshold: For "ema", a code whose EMA assignment count falls below this value is
             re-initialised from an encoding of the current batch.
         quantization_weight: gamma in Eq. 15, the weight of L_Q (Eq. 14).
-        kl_weight: beta in Eq. 15. 0 (the default, the paper calls the term optional) turns L_KL off and the
-            encoder outputs `z_c` directly. > 0 makes the encoder output mu and log sigma, samples `z_c`
-            with the reparameterisation trick, regularises it toward N(0, I) (Eq. 13) and then quantizes.
+        kl_weight: beta in Eq. 15 (ACT's default, 10). > 0 makes the encoder output mu and log sigma, samples
+            `z_c` with the reparameterisation trick, regularises it toward N(0, I) (Eq. 13) and then
+            quantizes. 0 (the paper calls the term optional) turns L_KL off and the encoder outputs `z_c`
+            directly; measured worse (see "Defaults" below).
         reconstruction_loss: "l1" (ACT's choice) or "l2" (the paper's Eq. 12), averaged over the
             non-padded actions of the chunk.
         latent_source: Where `z_q` comes from at inference. Both are trained in every run, so one checkpoint
@@ -81,14 +82,17 @@ class QILConfig(ACTConfig):
 
     Defaults that depart from `ACTConfig`: `pretrained_backbone_weights` is None so a fresh offline machine
     can train (ImageNet weights are a download). To use them where torchvision has them cached, pass
-    `--policy.pretrained_backbone_weights=ResNet18_Weights.IMAGENET1K_V1`. `kl_weight` is 0 because the
-    quantizer, not a Gaussian prior, is QIL's bottleneck. `normalization_mapping` adds `"ENV":
+    `--policy.pretrained_backbone_weights=ResNet18_Weights.IMAGENET1K_V1`. `normalization_mapping` adds `"ENV":
     MEAN_STD`: ACT's mapping has no ENV entry, so LeRobot feeds `observation.environment_state` raw (object
     positions in metres with a spread of a few cm), and centimetre differences barely move the input.
+
+    `kl_weight` keeps ACT's 10 (Eq. 15's beta). With 0, the latent carried so much of the target chunk that
+    the decoder leaned on it, and deployment (the past chunk's code or the prior's guess) cost success:
+    on the benchmark's StackCubes with 100 demos QIL reached 74% (recent_actions) / 82% (prior) with 0 and
+    94% / 94% with 10 (ACT 96%); on RingInsertion with 30 demos 0% with 0 and 20% with 10 (ACT 20%).
     """
 
     pretrained_backbone_weights: str | None = None
-    kl_weight: float = 0.0
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
             "VISUAL": NormalizationMode.MEAN_STD,

@@ -89,7 +89,8 @@ class QILPolicy(ACTPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         """Predict a (B, chunk_size, action_dim) chunk from normalized observations."""
-        self.eval()
+        if self.training:  # eval() walks every submodule: ~15% of a chunk's time on CPU if done each call
+            self.eval()
         check_observation(batch, self.config)
         check_finite(batch)
         encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch))

@@ -4,7 +4,7 @@ import pytest
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.act.configuration_act import ACTConfig
 
-from lerobot_policy_qil import QILConfig
+from lerobot_policy_qil import QILConfig, QILPolicy
 from tests.conftest import tiny_config
 
 
@@ -18,8 +18,13 @@ def test_registered_as_qil_and_built_on_act():
 def test_offline_friendly_defaults():
     config = QILConfig()
     assert config.pretrained_backbone_weights is None  # no ImageNet download on a fresh machine
-    assert config.kl_weight == 0.0
     assert config.num_codes == config.codebook_size
+
+
+def test_kl_weight_defaults_to_acts_beta():
+    # kl_weight=0 measured worse in the benchmark (configuration_qil's docstring); keep ACT's 10.
+    assert QILConfig().kl_weight == ACTConfig().kl_weight == 10.0
+    assert QILPolicy(tiny_config()).action_encoder.variational
 
 
 def test_fsq_codebook_size_is_product_of_levels():

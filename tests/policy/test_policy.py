@@ -54,7 +54,7 @@ def test_every_quantizer_overfits_a_small_batch(kind):
     batch = random_batch(policy.config, batch_size=8)
     optimizer = torch.optim.Adam(policy.parameters(), lr=3e-3)
     first = None
-    for _ in range(80):
+    for _ in range(150):  # the default kl_weight (10) squeezes the latent: it takes longer than with 0
         loss, info = policy.forward(batch)
         optimizer.zero_grad()
         loss.backward()
@@ -118,6 +118,15 @@ def test_select_action_is_finite_in_both_latent_modes(source):
     obs = observation(random_batch(policy.config, batch_size=2))
     actions = torch.stack([policy.select_action(obs) for _ in range(7)])
     assert actions.shape == (7, 2, 8) and torch.isfinite(actions).all()
+
+
+def test_prediction_switches_a_training_policy_to_eval():
+    # With dropout and kl_weight > 0, train mode would sample z_c and drop units: chunks would differ.
+    policy = QILPolicy(tiny_config(dropout=0.5, latent_source="recent_actions")).train()
+    obs = observation(random_batch(policy.config, batch_size=2))
+    first = policy.predict_action_chunk(obs)
+    assert not policy.training and not policy.action_encoder.training
+    torch.testing.assert_close(policy.predict_action_chunk(obs), first)
 
 
 def test_prior_mode_decodes_the_predicted_code():
