@@ -100,11 +100,14 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def select_action_latency(
-    checkpoint: Path, dataset_root: Path, repo_id: str, overrides: dict, chunks: int = 50
+    runs: dict[str, tuple[Path, dict]], dataset_root: Path, repo_id: str, chunks: int = 50
 ) -> dict:
     """Time `policy.select_action` on normalized dataset observations (policy only, processors excluded).
 
-    Returns p50/p95 per control step (every call) and per chunk (the calls that ran the network).
+    runs: name -> (checkpoint, config overrides). The policies take turns, one chunk's worth of control
+    steps each, so a drift in the machine's speed (this 2-core machine varies by 30% within minutes) hits
+    them alike. Returns, per name, p50/p95 per control step (every call) and per chunk (the calls that
+    ran the network).
     """
     import torch
     from lerobot.configs.policies import PreTrainedConfig
@@ -113,33 +116,39 @@ def select_action_latency(
     from lerobot.utils.import_utils import register_third_party_plugins
 
     register_third_party_plugins()
-    cfg = PreTrainedConfig.from_pretrained(checkpoint)
-    cfg.pretrained_path = str(checkpoint)
-    for key, value in overrides.items():
-        setattr(cfg, key, value)
     meta = LeRobotDatasetMetadata(repo_id, root=dataset_root)
-    policy = make_policy(cfg, ds_meta=meta)
-    pre, _ = make_pre_post_processors(cfg, pretrained_path=str(checkpoint))
-    dataset = LeRobotDataset(repo_id, root=dataset_root)
-    frame = dataset[0]
-    obs = pre({k: v for k, v in frame.items() if k.startswith("observation")})
-    policy.reset()
-    per_step, per_chunk = [], []
-    steps = chunks * cfg.n_action_steps
+    frame = LeRobotDataset(repo_id, root=dataset_root)[0]
+    loaded = {}
+    for name, (checkpoint, overrides) in runs.items():
+        cfg = PreTrainedConfig.from_pretrained(checkpoint)
+        cfg.pretrained_path = str(checkpoint)
+        for key, value in overrides.items():
+            setattr(cfg, key, value)
+        policy = make_policy(cfg, ds_meta=meta)
+        pre, _ = make_pre_post_processors(cfg, pretrained_path=str(checkpoint))
+        policy.reset()
+        loaded[name] = (policy, pre({k: v for k, v in frame.items() if k.startswith("observation")}))
+    per_step = {name: [] for name in runs}
+    per_chunk = {name: [] for name in runs}
     with torch.inference_mode():
-        for i in range(steps + cfg.n_action_steps):  # the first chunk is a warm-up
-            runs_network = cfg.temporal_ensemble_coeff is not None or len(policy._action_queue) == 0
-            start = time.perf_counter()
-            policy.select_action(obs)
-            elapsed = 1000 * (time.perf_counter() - start)
-            if i >= cfg.n_action_steps:
-                per_step.append(elapsed)
-                if runs_network:
-                    per_chunk.append(elapsed)
+        for turn in range(chunks + 1):  # the first turn is a warm-up
+            for name, (policy, obs) in loaded.items():
+                for _ in range(policy.config.n_action_steps):
+                    runs_network = policy.config.temporal_ensemble_coeff is not None or not policy._action_queue
+                    start = time.perf_counter()
+                    policy.select_action(obs)
+                    elapsed = 1000 * (time.perf_counter() - start)
+                    if turn:
+                        per_step[name].append(elapsed)
+                        if runs_network:
+                            per_chunk[name].append(elapsed)
     return {
-        "select_action_ms_p50": percentile(per_step, 0.5),
-        "select_action_ms_p95": percentile(per_step, 0.95),
-        "chunk_ms_p50": percentile(per_chunk, 0.5),
-        "chunk_ms_p95": percentile(per_chunk, 0.95),
-        "n_chunks": len(per_chunk),
+        name: {
+            "select_action_ms_p50": percentile(per_step[name], 0.5),
+            "select_action_ms_p95": percentile(per_step[name], 0.95),
+            "chunk_ms_p50": percentile(per_chunk[name], 0.5),
+            "chunk_ms_p95": percentile(per_chunk[name], 0.95),
+            "n_chunks": len(per_chunk[name]),
+        }
+        for name in runs
     }

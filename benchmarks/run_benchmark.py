@@ -79,11 +79,12 @@ def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> 
     train = train_one(profile, policy, seed, data, run_dir / "train")
     checkpoint = run_dir / "train" / "checkpoints" / "last" / "pretrained_model"
     modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("recent_actions", "prior")}
-    evals, latency = {}, {}
+    evals = {}
     for mode, overrides in modes.items():
         print(f"[{profile.name}] {task} {policy} seed {seed}: evaluating ({mode})", flush=True)
         evals[mode] = evaluate(profile, task, checkpoint, run_dir / f"eval_{mode}", overrides)
-        latency[mode] = select_action_latency(checkpoint, data, f"local/{data.name}", overrides)
+    runs = {mode: (checkpoint, overrides) for mode, overrides in modes.items()}
+    latency = select_action_latency(runs, data, f"local/{data.name}")
     result = {"task": task, "policy": policy, "seed": seed, "train": train, "eval": evals, "latency": latency}
     cached.write_text(json.dumps(result, indent=1))
     return result
