@@ -29,7 +29,7 @@ TASK = "task"
 
 
 class QILPolicy(ACTPolicy):
-    """QIL policy. Reuses `ACTPolicy`'s action queue, `select_action` and `get_optim_params`."""
+    """QIL policy. Reuses `ACTPolicy`'s action queue, temporal ensembler and `get_optim_params`."""
 
     config_class = QILConfig
     name = "qil"
@@ -81,8 +81,20 @@ class QILPolicy(ACTPolicy):
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
-        """One action per call (B, action_dim); a new chunk is predicted when ACT's queue runs empty."""
-        action = super().select_action(batch)
+        """One action per call (B, action_dim); a new chunk is predicted when ACT's queue runs empty.
+
+        ACT's queue and temporal ensembling, without ACT's unconditional `eval()` on every control step:
+        walking the modules took most of a queue pop's time (0.25 of 0.30 ms here).
+        """
+        if self.training:
+            self.eval()
+        if self.config.temporal_ensemble_coeff is not None:
+            action = self.temporal_ensembler.update(self.predict_action_chunk(batch))
+        else:
+            if not self._action_queue:
+                chunk = self.predict_action_chunk(batch)[:, : self.config.n_action_steps]  # (B, n, A)
+                self._action_queue.extend(chunk.transpose(0, 1))
+            action = self._action_queue.popleft()
         self._history.append(action)
         return action
 

@@ -120,6 +120,36 @@ def test_select_action_is_finite_in_both_latent_modes(source):
     assert actions.shape == (7, 2, 8) and torch.isfinite(actions).all()
 
 
+def test_select_action_pops_the_chunk_and_replans_every_n_action_steps():
+    policy = QILPolicy(tiny_config(n_action_steps=2, latent_source="prior")).eval()  # prior: chunk = f(obs)
+    obs = observation(random_batch(policy.config, batch_size=2))
+    chunk = policy.predict_action_chunk(obs)  # (2, 5, 8)
+    policy.model.action_head.bias.data += 1.0  # a replan must show: its actions move by 1
+    actions = [policy.select_action(obs) for _ in range(3)]
+    torch.testing.assert_close(actions[0], chunk[:, 0] + 1)
+    torch.testing.assert_close(actions[1], chunk[:, 1] + 1)
+    policy.model.action_head.bias.data += 1.0
+    assert torch.allclose(actions[2], policy.predict_action_chunk(obs)[:, 0] - 1)  # replanned at step 3
+
+
+def test_temporal_ensembling_averages_every_steps_chunk_as_acts_ensembler():
+    from lerobot.policies.act.modeling_act import ACTTemporalEnsembler
+
+    policy = QILPolicy(tiny_config(n_action_steps=1, temporal_ensemble_coeff=0.01, latent_source="prior")).eval()
+    reference = ACTTemporalEnsembler(0.01, policy.config.chunk_size)
+    for step in range(3):
+        obs = observation(random_batch(policy.config, batch_size=2))
+        expected = reference.update(policy.predict_action_chunk(obs))
+        torch.testing.assert_close(policy.select_action(obs), expected, msg=f"step {step}")
+
+
+def test_select_action_switches_a_training_policy_to_eval():
+    policy = QILPolicy(tiny_config(dropout=0.5)).train()
+    obs = observation(random_batch(policy.config, batch_size=2))
+    policy.select_action(obs)
+    assert not policy.training and not policy.model.decoder.training
+
+
 def test_prediction_switches_a_training_policy_to_eval():
     # With dropout and kl_weight > 0, train mode would sample z_c and drop units: chunks would differ.
     policy = QILPolicy(tiny_config(dropout=0.5, latent_source="recent_actions")).train()
