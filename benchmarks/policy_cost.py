@@ -6,7 +6,7 @@ ACT and QIL `--repeats` times (never two at once), and reports parameters, media
 RSS, checkpoint size, `select_action` latency (QIL in both latent modes, the policies taking turns) and
 QIL / ACT ratios. Writes `benchmarks/results/policy_cost.{json,md}`.
 
-    OMP_NUM_THREADS=1 python benchmarks/policy_cost.py --steps 60 --repeats 3
+    OMP_NUM_THREADS=1 python benchmarks/policy_cost.py --steps 60 --repeats 2
 """
 
 import argparse
@@ -94,7 +94,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profiles", nargs="*", default=["cpu", "cpu-pixels"])
     parser.add_argument("--steps", type=int, default=60)
-    parser.add_argument("--repeats", type=int, default=3, help="training runs per policy, alternating")
+    parser.add_argument("--repeats", type=int, default=2, help="training runs per policy, alternating")
     parser.add_argument("--report-only", action="store_true", help="rewrite the markdown from the saved json")
     args = parser.parse_args()
     out = HERE / "results"
