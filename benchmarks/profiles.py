@@ -86,6 +86,10 @@ PROFILES = {
     "cpu-kl10": replace(_CPU, name="cpu-kl10", tasks=("RingInsertion-v0", "StackCubes-v0"), qil_args=_QIL_KL10),
     # Data scaling on RingInsertion, both policies at today's defaults (`make bench PROFILE=cpu-100demos-ring`).
     "cpu-100demos-ring": replace(_CPU_100, name="cpu-100demos-ring", tasks=("RingInsertion-v0",)),
+    # Its QIL run with a second training seed: do `prior` and `recent_actions` really differ there?
+    "cpu-100demos-ring-seed2": replace(
+        _CPU_100, name="cpu-100demos-ring-seed2", tasks=("RingInsertion-v0",), train_seeds=(2,)
+    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),
