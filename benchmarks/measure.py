@@ -99,6 +99,23 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
 
 
+def load_checkpoint(checkpoint: Path | str, overrides: dict | None = None, **make_policy_kwargs):
+    """(policy, preprocessor, postprocessor) of a checkpoint through LeRobot's factories, with config
+    overrides (e.g. `latent_source`); `make_policy_kwargs` is `ds_meta=` or `env_cfg=`."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    cfg = PreTrainedConfig.from_pretrained(checkpoint)
+    cfg.pretrained_path = str(checkpoint)
+    for key, value in (overrides or {}).items():
+        setattr(cfg, key, value)
+    policy = make_policy(cfg, **make_policy_kwargs)
+    pre, post = make_pre_post_processors(cfg, pretrained_path=str(checkpoint))
+    return policy, pre, post
+
+
 def select_action_latency(
     runs: dict[str, tuple[Path, dict]], dataset_root: Path, repo_id: str, chunks: int = 50
 ) -> dict:
@@ -110,22 +127,13 @@ def select_action_latency(
     ran the network).
     """
     import torch
-    from lerobot.configs.policies import PreTrainedConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
-    from lerobot.policies.factory import make_policy, make_pre_post_processors
-    from lerobot.utils.import_utils import register_third_party_plugins
 
-    register_third_party_plugins()
     meta = LeRobotDatasetMetadata(repo_id, root=dataset_root)
     frame = LeRobotDataset(repo_id, root=dataset_root)[0]
     loaded = {}
     for name, (checkpoint, overrides) in runs.items():
-        cfg = PreTrainedConfig.from_pretrained(checkpoint)
-        cfg.pretrained_path = str(checkpoint)
-        for key, value in overrides.items():
-            setattr(cfg, key, value)
-        policy = make_policy(cfg, ds_meta=meta)
-        pre, _ = make_pre_post_processors(cfg, pretrained_path=str(checkpoint))
+        policy, pre, _ = load_checkpoint(checkpoint, overrides, ds_meta=meta)
         policy.reset()
         loaded[name] = (policy, pre({k: v for k, v in frame.items() if k.startswith("observation")}))
     per_step = {name: [] for name in runs}

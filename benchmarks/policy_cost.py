@@ -32,14 +32,12 @@ def measure_profile(name: str, steps: int, repeats: int) -> list[dict]:
     profile = PROFILES[name]
     data = record_demos(profile, TASK, HERE / "runs" / name / "data" / TASK.lower().replace("-", "_"))
     short = replace(profile, steps=steps)
+    runs_dir = HERE / "runs" / "policy_cost" / name
     trains = {"act": [], "qil": []}
     for repeat in range(repeats):
         for policy in trains:
-            run_dir = HERE / "runs" / "policy_cost" / name / f"{policy}_{repeat}"
-            trains[policy].append(train_one(short, policy, 1, data, run_dir))
-    checkpoint = {
-        p: HERE / "runs" / "policy_cost" / name / f"{p}_0" / "checkpoints/last/pretrained_model" for p in trains
-    }
+            trains[policy].append(train_one(short, policy, 1, data, runs_dir / f"{policy}_{repeat}"))
+    checkpoint = {p: runs_dir / f"{p}_0" / "checkpoints/last/pretrained_model" for p in trains}
     modes = {"-": ("act", {}), **{m: ("qil", {"latent_source": m}) for m in ("recent_actions", "prior")}}
     latency = select_action_latency(
         {mode: (checkpoint[policy], overrides) for mode, (policy, overrides) in modes.items()},
@@ -82,10 +80,10 @@ def markdown(rows: list[dict], info: dict) -> str:
     keys = ("train_step_ms_median", "peak_rss_mb", "select_action_ms_p50", "chunk_ms_p50")
     lines += ["", "QIL / ACT (< 1: QIL cheaper):", "", "| profile | latent | " + " | ".join(keys) + " |"]
     lines.append("|---|---|" + "---|" * len(keys))
+    act = {r["profile"]: r for r in rows if r["policy"] == "act"}
     for r in rows:
-        act = next(a for a in rows if a["profile"] == r["profile"] and a["policy"] == "act")
         if r["policy"] == "qil":
-            ratios = " | ".join(f"{r[k] / act[k]:.2f}" for k in keys)
+            ratios = " | ".join(f"{r[k] / act[r['profile']][k]:.2f}" for k in keys)
             lines.append(f"| {r['profile']} | {r['mode']} | {ratios} |")
     return "\n".join(lines) + "\n"
 

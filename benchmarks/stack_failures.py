@@ -24,9 +24,7 @@ import gymnasium as gym
 import matplotlib
 import numpy as np
 import torch
-from lerobot.configs.policies import PreTrainedConfig
 from lerobot.envs.utils import preprocess_observation
-from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot.utils.import_utils import register_third_party_plugins
 from tqdm import tqdm
 
@@ -36,6 +34,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 register_third_party_plugins()
 from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
 from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, PICK_HALF  # noqa: E402
+from measure import load_checkpoint  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "StackCubes-v0"
@@ -70,11 +69,8 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
 
 def run(checkpoint: str, seed_sets: dict[str, range]) -> dict[str, list[dict]]:
     """Load the checkpoint and the env once, roll out every seed of every set."""
-    cfg = PreTrainedConfig.from_pretrained(checkpoint)
-    cfg.pretrained_path, cfg.device = checkpoint, "cpu"
     env_cfg = PandaEnvConfig(task=TASK, obs_type="state")
-    policy = make_policy(cfg, env_cfg=env_cfg)
-    pre, post = make_pre_post_processors(cfg, pretrained_path=checkpoint)
+    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu"}, env_cfg=env_cfg)
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state", max_episode_steps=env_cfg.episode_length)
     try:
         return {
