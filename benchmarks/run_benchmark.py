@@ -44,11 +44,12 @@ def env_args(profile: Profile, task: str) -> list[str]:
     return args
 
 
-def train_one(profile: Profile, policy: str, seed: int, data: Path, run_dir: Path) -> dict:
+def train_one(profile: Profile, policy: str, seed: int, data: Path, run_dir: Path, save_freq: int = 0) -> dict:
+    """Train with lerobot-train; checkpoints every `save_freq` steps (default: only the last)."""
     args = [f"--policy.type={policy}", *profile.shared_args, f"--policy.device={profile.device}"]
     args += [*(profile.qil_args if policy == "qil" else ()), "--policy.push_to_hub=false"]
     args += [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--steps={profile.steps}"]
-    args += [f"--batch_size={profile.batch_size}", "--num_workers=1", f"--save_freq={profile.steps}"]
+    args += [f"--batch_size={profile.batch_size}", "--num_workers=1", f"--save_freq={save_freq or profile.steps}"]
     args += ["--env_eval_freq=0", f"--seed={seed}"]
     if run_dir.exists():  # an interrupted training run: start it again (only finished runs are cached)
         shutil.rmtree(run_dir)

@@ -1,0 +1,127 @@
+"""Success vs training steps, chunked vs temporally ensembled execution, QIL beside ACT.
+
+    python benchmarks/steps_curve.py --profile cpu --task StackCubes-v0 --steps 12000 --every 4000
+
+Trains each policy once for `--steps` on the profile's demos (its sizes and seed, checkpoints every
+`--every` steps) through lerobot-train and evaluates every checkpoint with lerobot-eval on the profile's
+evaluation seeds in two ways: `chunks` (the profile's `n_action_steps`, as `make bench` runs) and
+`ensemble` (a new chunk every step, overlapping chunks averaged: ACT's temporal ensembling with its
+paper's coefficient 0.01). QIL runs at its defaults otherwise. Training and each evaluation are cached
+under `benchmarks/runs/steps_curve/`, so an interrupted run resumes; results go to
+`benchmarks/results/steps_curve_<profile>_<task>.{json,md,png}`.
+"""
+
+import argparse
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from profiles import PROFILES  # noqa: E402
+from run_benchmark import HERE, POLICIES, evaluate, machine, record_demos, train_one  # noqa: E402
+
+VARIANTS = {
+    "chunks": {},
+    "ensemble": {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01},
+}
+
+
+def curve(profile, task: str, policy: str, steps: int, every: int, data: Path) -> list[dict]:
+    run_dir = HERE / "runs" / "steps_curve" / profile.name / task / f"{policy}_seed{profile.train_seeds[0]}"
+    trained = run_dir / "train.json"
+    if not trained.is_file():
+        print(f"[steps_curve] {task} {policy}: training {steps} steps", flush=True)
+        long = replace(profile, steps=steps)
+        stats = train_one(long, policy, profile.train_seeds[0], data, run_dir / "train", save_freq=every)
+        trained.write_text(json.dumps(stats, indent=1))
+    points = []
+    for step in range(every, steps + 1, every):
+        checkpoint = run_dir / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
+        for variant, overrides in VARIANTS.items():
+            cached = run_dir / f"eval_{step}_{variant}.json"
+            if not cached.is_file():
+                print(f"[steps_curve] {task} {policy}: evaluating step {step} ({variant})", flush=True)
+                ev = evaluate(profile, task, checkpoint, run_dir / f"eval_{step}_{variant}", overrides)
+                cached.write_text(json.dumps(ev, indent=1))
+            ev = json.loads(cached.read_text())
+            n = len(ev["success"])
+            pct = 100 * sum(ev["success"]) / n
+            se = 100 * math.sqrt(pct / 100 * (1 - pct / 100) / n)
+            points.append({"policy": policy, "variant": variant, "step": step, "success_pct": pct, "se_pct": se})
+    return points
+
+
+def markdown(profile, task: str, points: list[dict], machine_info: dict) -> str:
+    chunked = next(a for a in profile.shared_args if a.startswith("--policy.n_action_steps="))
+    step_list = sorted({p["step"] for p in points})
+    lines = [
+        f"### Success vs training steps: `{profile.name}` profile, {task}, {profile.n_demos} demos, "
+        f"batch {profile.batch_size}, {profile.eval_episodes} eval episodes",
+        "",
+        f"Machine: {machine_info['cores']} cores, {machine_info['memory_gb']} GB, {machine_info['cpu']}. "
+        f"`chunks`: {chunked.removeprefix('--policy.')}; "
+        "`ensemble`: n_action_steps=1, temporal_ensemble_coeff=0.01. Success % ± binomial s.e.",
+        "",
+        "| policy | execution | " + " | ".join(f"{s} steps" for s in step_list) + " |",
+        "|---|---|" + "---|" * len(step_list),
+    ]
+    for policy in dict.fromkeys(p["policy"] for p in points):
+        for variant in VARIANTS:
+            row = {p["step"]: p for p in points if p["policy"] == policy and p["variant"] == variant}
+            cells = [f"{row[s]['success_pct']:.0f} ± {row[s]['se_pct']:.0f}" for s in step_list]
+            lines.append(f"| {policy} | {variant} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(points: list[dict], path: Path, title: str) -> None:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for policy in dict.fromkeys(p["policy"] for p in points):
+        for variant, style in zip(VARIANTS, ("-", "--"), strict=True):
+            row = sorted(
+                (p for p in points if p["policy"] == policy and p["variant"] == variant), key=lambda p: p["step"]
+            )
+            x = [p["step"] for p in row]
+            y = [p["success_pct"] for p in row]
+            line = ax.plot(x, y, style, marker="o", label=f"{policy} ({variant})")[0]
+            low = [p["success_pct"] - p["se_pct"] for p in row]
+            high = [p["success_pct"] + p["se_pct"] for p in row]
+            ax.fill_between(x, low, high, color=line.get_color(), alpha=0.15)
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("success %")
+    ax.set_ylim(0, 100)
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
+    parser.add_argument("--task", default="StackCubes-v0")
+    parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
+    parser.add_argument("--steps", type=int, default=12000, help="training steps of the longest checkpoint")
+    parser.add_argument("--every", type=int, default=4000, help="steps between evaluated checkpoints")
+    args = parser.parse_args()
+    profile = PROFILES[args.profile]
+    if args.task not in profile.tasks:
+        parser.error(f"task {args.task!r} is not in profile {profile.name!r}: {profile.tasks}")
+    if args.steps % args.every:
+        parser.error(f"--steps {args.steps} is not a multiple of --every {args.every}")
+    data = record_demos(profile, args.task, HERE / "runs" / profile.name / "data" / args.task.lower().replace("-", "_"))
+    points = [p for policy in args.policies for p in curve(profile, args.task, policy, args.steps, args.every, data)]
+    out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}"
+    info = machine()
+    out.with_suffix(".json").write_text(json.dumps({"machine": info, "points": points}, indent=1))
+    out.with_suffix(".md").write_text(markdown(profile, args.task, points, info))
+    figure(points, out.with_suffix(".png"), f"{args.task}, {profile.name} profile")
+    print(out.with_suffix(".md").read_text())
+
+
+if __name__ == "__main__":
+    main()
