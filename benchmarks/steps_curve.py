@@ -31,12 +31,13 @@ VARIANTS = {
 
 
 def curve(profile, task: str, policy: str, steps: int, every: int, data: Path) -> list[dict]:
-    run_dir = HERE / "runs" / "steps_curve" / profile.name / task / f"{policy}_seed{profile.train_seeds[0]}"
+    seed = profile.train_seeds[0]
+    run_dir = HERE / "runs" / "steps_curve" / profile.name / task / f"{policy}_seed{seed}_{steps}x{every}"
     trained = run_dir / "train.json"
     if not trained.is_file():
         print(f"[steps_curve] {task} {policy}: training {steps} steps", flush=True)
         long = replace(profile, steps=steps)
-        stats = train_one(long, policy, profile.train_seeds[0], data, run_dir / "train", save_freq=every)
+        stats = train_one(long, policy, seed, data, run_dir / "train", save_freq=every)
         trained.write_text(json.dumps(stats, indent=1))
     points = []
     for step in range(every, steps + 1, every):
