@@ -50,7 +50,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=32)
     args = parser.parse_args()
     profile = PROFILES["cpu"]
-    data = record_demos(profile, TASK, HERE / "runs" / "cpu" / "data" / TASK.lower().replace("-", "_"))
+    data = record_demos(profile, TASK)
     work = HERE / "runs" / "ddp"
     rows = [train(n, args.steps, args.batch, data, work / f"p{n}") for n in (1, 2)]
     out = HERE / "results"

@@ -30,7 +30,7 @@ def measure_profile(name: str, steps: int, repeats: int) -> list[dict]:
     the alternating repeats, never one run against another.
     """
     profile = PROFILES[name]
-    data = record_demos(profile, TASK, HERE / "runs" / name / "data" / TASK.lower().replace("-", "_"))
+    data = record_demos(profile, TASK)
     short = replace(profile, steps=steps)
     runs_dir = HERE / "runs" / "policy_cost" / name
     trains = {"act": [], "qil": []}

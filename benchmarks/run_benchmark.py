@@ -24,7 +24,9 @@ HERE = Path(__file__).resolve().parent
 POLICIES = ("act", "qil")
 
 
-def record_demos(profile: Profile, task: str, root: Path) -> Path:
+def record_demos(profile: Profile, task: str) -> Path:
+    """The profile's demos of `task` (recorded once, under `runs/<profile>/data/`): the dataset root."""
+    root = HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_")
     cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(profile.n_demos)]
     cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", profile.obs_type]
     cmd += ["--seed", str(profile.demo_seed)]
@@ -114,7 +116,7 @@ def main() -> None:
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results = []
     for task in args.tasks or profile.tasks:
-        data = record_demos(profile, task, HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_"))
+        data = record_demos(profile, task)
         for policy in args.policies:
             for seed in profile.train_seeds:
                 results.append(run_one(profile, task, policy, seed, data))

@@ -13,7 +13,6 @@ under `benchmarks/runs/steps_curve/`, so an interrupted run resumes; results go 
 
 import argparse
 import json
-import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -22,6 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from profiles import PROFILES  # noqa: E402
+from report import _rate  # noqa: E402
 from run_benchmark import HERE, POLICIES, evaluate, machine, record_demos, train_one  # noqa: E402
 
 VARIANTS = {
@@ -48,10 +48,7 @@ def curve(profile, task: str, policy: str, steps: int, every: int, data: Path) -
                 print(f"[steps_curve] {task} {policy}: evaluating step {step} ({variant})", flush=True)
                 ev = evaluate(profile, task, checkpoint, run_dir / f"eval_{step}_{variant}", overrides)
                 cached.write_text(json.dumps(ev, indent=1))
-            ev = json.loads(cached.read_text())
-            n = len(ev["success"])
-            pct = 100 * sum(ev["success"]) / n
-            se = 100 * math.sqrt(pct / 100 * (1 - pct / 100) / n)
+            pct, se = _rate([json.loads(cached.read_text())["success"]], bool)  # one run: binomial s.e.
             points.append({"policy": policy, "variant": variant, "step": step, "success_pct": pct, "se_pct": se})
     return points
 
@@ -114,7 +111,7 @@ def main() -> None:
         parser.error(f"task {args.task!r} is not in profile {profile.name!r}: {profile.tasks}")
     if args.steps % args.every:
         parser.error(f"--steps {args.steps} is not a multiple of --every {args.every}")
-    data = record_demos(profile, args.task, HERE / "runs" / profile.name / "data" / args.task.lower().replace("-", "_"))
+    data = record_demos(profile, args.task)
     points = [p for policy in args.policies for p in curve(profile, args.task, policy, args.steps, args.every, data)]
     out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}"
     info = machine()
