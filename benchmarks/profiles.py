@@ -27,6 +27,8 @@ class Profile:
     image_size: tuple[int, int] | None = None
     device: str = "cpu"
     env_args: tuple[str, ...] = field(default_factory=tuple)
+    save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
+    eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
 
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
@@ -51,8 +53,9 @@ _SMALL = (
 )
 _QIL = ("--policy.quantizer=vq", "--policy.codebook_size=32")
 
-_CPU = Profile(
-    name="cpu",
+# The first `cpu` profile: 4000 steps, chunks of 10 executed open loop. The ablations below build on it.
+_CPU_4K = Profile(
+    name="cpu-4k",
     tasks=TASKS,
     obs_type="state",
     shared_args=_SMALL,
@@ -61,8 +64,18 @@ _CPU = Profile(
     batch_size=64,
     train_seeds=(1,),
 )
+# Today's `cpu` profile: 3x the steps (QIL's StackCubes success still rose from 4000 to 12000, ACT's did not
+# fall; results/steps_curve_cpu_StackCubes-v0.md) and both policies executed with ACT's temporal ensembling
+# (a new chunk every step, overlapping chunks averaged with ACT's coefficient 0.01), which helped both there.
+_CPU = replace(
+    _CPU_4K,
+    name="cpu",
+    steps=12000,
+    save_freq=4000,
+    eval_overrides={"n_action_steps": 1, "temporal_ensemble_coeff": 0.01},
+)
 
-_CPU_100 = replace(_CPU, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100)
+_CPU_100 = replace(_CPU_4K, name="cpu-100demos", tasks=("StackCubes-v0",), n_demos=100)
 # The ablations below ran before kl_weight's default became 10 (ACT's): they name the value they ran with,
 # so their cached results still describe their profile.
 _QIL_KL0 = (*_QIL, "--policy.kl_weight=0")
@@ -70,20 +83,21 @@ _QIL_KL10 = (*_QIL, "--policy.kl_weight=10")
 
 PROFILES = {
     "cpu": _CPU,
-    # Ablation: the `cpu` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
+    "cpu-4k": _CPU_4K,
+    # Ablation: the `cpu-4k` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
     "cpu-ema": replace(
-        _CPU,
+        _CPU_4K,
         name="cpu-ema",
         tasks=("StackCubes-v0",),
         qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32", "--policy.kl_weight=0"),
     ),
-    # Data scaling: the `cpu` profile's StackCubes runs with 100 demos instead of 30, QIL with kl_weight=0
+    # Data scaling: the `cpu-4k` profile's StackCubes runs with 100 demos instead of 30, QIL with kl_weight=0
     # (`make bench PROFILE=cpu-100demos`).
     "cpu-100demos": replace(_CPU_100, qil_args=_QIL_KL0),
     # Ablation on that data: QIL with ACT's kl_weight (beta = 10, Eq. 15) before quantizing (now the default).
     "cpu-100demos-kl10": replace(_CPU_100, name="cpu-100demos-kl10", qil_args=_QIL_KL10),
-    # The same with the cpu profile's 30 demos, RingInsertion first (QIL's largest gap to ACT there).
-    "cpu-kl10": replace(_CPU, name="cpu-kl10", tasks=("RingInsertion-v0", "StackCubes-v0"), qil_args=_QIL_KL10),
+    # The same with the cpu-4k profile's 30 demos, RingInsertion first (QIL's largest gap to ACT there).
+    "cpu-kl10": replace(_CPU_4K, name="cpu-kl10", tasks=("RingInsertion-v0", "StackCubes-v0"), qil_args=_QIL_KL10),
     # Data scaling on RingInsertion, both policies at today's defaults (`make bench PROFILE=cpu-100demos-ring`).
     "cpu-100demos-ring": replace(_CPU_100, name="cpu-100demos-ring", tasks=("RingInsertion-v0",)),
     # Its QIL run with a second training seed: do `prior` and `recent_actions` really differ there?

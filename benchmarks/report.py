@@ -76,7 +76,11 @@ def markdown(profile, table: list[dict], machine: dict) -> str:
         f"### Profile `{profile.name}`: {profile.obs_type} observations, {profile.n_demos} demos, "
         f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",
         "",
-        f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}.",
+        f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}."
+        + (
+            f" Evaluated with {', '.join(f'{k}={v}' for k, v in profile.eval_overrides.items())}."
+            * bool(profile.eval_overrides)
+        ),
         "",
         "| task | policy | latent | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
         "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity |",

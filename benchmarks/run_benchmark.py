@@ -13,6 +13,7 @@ import platform
 import shutil
 import subprocess
 import sys
+from functools import partial
 from pathlib import Path
 
 import psutil
@@ -46,22 +47,43 @@ def env_args(profile: Profile, task: str) -> list[str]:
     return args
 
 
-def train_one(profile: Profile, policy: str, seed: int, data: Path, run_dir: Path, save_freq: int = 0) -> dict:
-    """Train with lerobot-train; checkpoints every `save_freq` steps (default: only the last)."""
+def train_one(profile: Profile, policy: str, seed: int, data: Path, out_dir: Path) -> dict:
+    """Train with lerobot-train into `out_dir`; checkpoints every `profile.save_freq` steps (0: only the last)."""
     args = [f"--policy.type={policy}", *profile.shared_args, f"--policy.device={profile.device}"]
     args += [*(profile.qil_args if policy == "qil" else ()), "--policy.push_to_hub=false"]
     args += [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--steps={profile.steps}"]
-    args += [f"--batch_size={profile.batch_size}", "--num_workers=1", f"--save_freq={save_freq or profile.steps}"]
-    args += ["--env_eval_freq=0", f"--seed={seed}"]
-    if run_dir.exists():  # an interrupted training run: start it again (only finished runs are cached)
-        shutil.rmtree(run_dir)
-    return lerobot_train(args, run_dir)
+    args += [f"--batch_size={profile.batch_size}", "--num_workers=1"]
+    args += [f"--save_freq={profile.save_freq or profile.steps}", "--env_eval_freq=0", f"--seed={seed}"]
+    if out_dir.exists():  # an interrupted training run: start it again (only finished runs are cached)
+        shutil.rmtree(out_dir)
+    print(f"[lerobot-train] {policy} seed {seed}, {profile.steps} steps -> {out_dir.relative_to(HERE)}", flush=True)
+    return lerobot_train(args, out_dir)
+
+
+def cached(path: Path, make) -> dict:
+    """`make()`'s result, computed once and kept in `path`, so an interrupted benchmark resumes from it."""
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(make(), indent=1))
+    return json.loads(path.read_text())
+
+
+def run_path(profile: Profile, task: str, policy: str, seed: int) -> Path:
+    return HERE / "runs" / profile.name / task / f"{policy}_seed{seed}"
+
+
+def train(profile: Profile, task: str, policy: str, seed: int, data: Path) -> dict:
+    """Train one (task, policy, seed) into `run_path(...)/train`; its stats are cached apart from the
+    evaluations, so an interrupted evaluation keeps the training."""
+    out = run_path(profile, task, policy, seed) / "train"
+    return cached(out.with_suffix(".json"), partial(train_one, profile, policy, seed, data, out))
 
 
 def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides: dict) -> dict:
     args = [f"--policy.path={checkpoint}", f"--policy.device={profile.device}", *env_args(profile, task)]
-    args += [f"--policy.{k}={v}" for k, v in overrides.items()]
+    args += [f"--policy.{k}={v}" for k, v in {**profile.eval_overrides, **overrides}.items()]
     args += [f"--eval.n_episodes={profile.eval_episodes}", "--eval.batch_size=2", f"--seed={profile.eval_seed}"]
+    print(f"[lerobot-eval] {out.relative_to(HERE)}", flush=True)
     result = lerobot_eval(args, out)
     metrics = [t["metrics"] for t in result["eval_info"]["per_task"]]
     return {
@@ -73,23 +95,21 @@ def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides
 
 
 def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> dict:
-    """Train, evaluate and time one (task, policy, seed); cached in result.json."""
-    run_dir = HERE / "runs" / profile.name / task / f"{policy}_seed{seed}"
-    cached = run_dir / "result.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
-    print(f"[{profile.name}] {task} {policy} seed {seed}: training {profile.steps} steps", flush=True)
-    train = train_one(profile, policy, seed, data, run_dir / "train")
+    """Train, evaluate (each mode cached) and time one (task, policy, seed); cached in result.json."""
+    run_dir = run_path(profile, task, policy, seed)
+    if (run_dir / "result.json").is_file():
+        return json.loads((run_dir / "result.json").read_text())
+    stats = train(profile, task, policy, seed, data)
     checkpoint = run_dir / "train" / "checkpoints" / "last" / "pretrained_model"
     modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("recent_actions", "prior")}
     evals = {}
     for mode, overrides in modes.items():
-        print(f"[{profile.name}] {task} {policy} seed {seed}: evaluating ({mode})", flush=True)
-        evals[mode] = evaluate(profile, task, checkpoint, run_dir / f"eval_{mode}", overrides)
-    runs = {mode: (checkpoint, overrides) for mode, overrides in modes.items()}
+        out = run_dir / f"eval_{mode}"
+        evals[mode] = cached(out.with_suffix(".json"), partial(evaluate, profile, task, checkpoint, out, overrides))
+    runs = {mode: (checkpoint, {**profile.eval_overrides, **overrides}) for mode, overrides in modes.items()}
     latency = select_action_latency(runs, data, f"local/{data.name}")
-    result = {"task": task, "policy": policy, "seed": seed, "train": train, "eval": evals, "latency": latency}
-    cached.write_text(json.dumps(result, indent=1))
+    result = {"task": task, "policy": policy, "seed": seed, "train": stats, "eval": evals, "latency": latency}
+    (run_dir / "result.json").write_text(json.dumps(result, indent=1))
     return result
 
 

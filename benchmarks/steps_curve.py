@@ -1,19 +1,20 @@
 """Success vs training steps, chunked vs temporally ensembled execution, QIL beside ACT.
 
-    python benchmarks/steps_curve.py --profile cpu --task StackCubes-v0 --steps 12000 --every 4000
+    python benchmarks/steps_curve.py --profile cpu --task StackCubes-v0
 
-Trains each policy once for `--steps` on the profile's demos (its sizes and seed, checkpoints every
-`--every` steps) through lerobot-train and evaluates every checkpoint with lerobot-eval on the profile's
-evaluation seeds in two ways: `chunks` (the profile's `n_action_steps`, as `make bench` runs) and
-`ensemble` (a new chunk every step, overlapping chunks averaged: ACT's temporal ensembling with its
-paper's coefficient 0.01). QIL runs at its defaults otherwise. Training and each evaluation are cached
-under `benchmarks/runs/steps_curve/`, so an interrupted run resumes; results go to
-`benchmarks/results/steps_curve_<profile>_<task>.{json,md,png}`.
+Evaluates every checkpoint of the profile's training runs (one every `save_freq` steps; trained by
+`make bench` through lerobot-train, or here if it has not run yet) with lerobot-eval on the profile's
+evaluation seeds in two ways: `chunks` (each chunk's `n_action_steps` executed open loop) and `ensemble`
+(a new chunk every step, overlapping chunks averaged: ACT's temporal ensembling with its paper's
+coefficient 0.01). QIL runs at its default `latent_source`. Each evaluation is cached beside its run
+(`benchmarks/runs/<profile>/<task>/<policy>_seed<seed>/curve/`), so an interrupted run resumes; results
+go to `benchmarks/results/steps_curve_<profile>_<task>.{json,md,png}`.
 """
 
 import argparse
 import json
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -22,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from profiles import PROFILES  # noqa: E402
 from report import _rate  # noqa: E402
-from run_benchmark import HERE, POLICIES, evaluate, machine, record_demos, train_one  # noqa: E402
+from run_benchmark import HERE, POLICIES, cached, evaluate, machine, record_demos, run_path, train  # noqa: E402
 
 VARIANTS = {
     "chunks": {},
@@ -30,25 +31,18 @@ VARIANTS = {
 }
 
 
-def curve(profile, task: str, policy: str, steps: int, every: int, data: Path) -> list[dict]:
+def curve(profile, task: str, policy: str, data: Path) -> list[dict]:
     seed = profile.train_seeds[0]
-    run_dir = HERE / "runs" / "steps_curve" / profile.name / task / f"{policy}_seed{seed}_{steps}x{every}"
-    trained = run_dir / "train.json"
-    if not trained.is_file():
-        print(f"[steps_curve] {task} {policy}: training {steps} steps", flush=True)
-        long = replace(profile, steps=steps)
-        stats = train_one(long, policy, seed, data, run_dir / "train", save_freq=every)
-        trained.write_text(json.dumps(stats, indent=1))
+    train(profile, task, policy, seed, data)
+    run_dir = run_path(profile, task, policy, seed)
     points = []
-    for step in range(every, steps + 1, every):
+    for step in range(profile.save_freq, profile.steps + 1, profile.save_freq):
         checkpoint = run_dir / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
         for variant, overrides in VARIANTS.items():
-            cached = run_dir / f"eval_{step}_{variant}.json"
-            if not cached.is_file():
-                print(f"[steps_curve] {task} {policy}: evaluating step {step} ({variant})", flush=True)
-                ev = evaluate(profile, task, checkpoint, run_dir / f"eval_{step}_{variant}", overrides)
-                cached.write_text(json.dumps(ev, indent=1))
-            pct, se = _rate([json.loads(cached.read_text())["success"]], bool)  # one run: binomial s.e.
+            out = run_dir / "curve" / f"eval_{step}_{variant}"
+            # the variant replaces the profile's own execution setting, whatever that is
+            run = partial(evaluate, replace(profile, eval_overrides=overrides), task, checkpoint, out, {})
+            pct, se = _rate([cached(out.with_suffix(".json"), run)["success"]], bool)  # one run: binomial s.e.
             points.append({"policy": policy, "variant": variant, "step": step, "success_pct": pct, "se_pct": se})
     return points
 
@@ -79,9 +73,7 @@ def figure(points: list[dict], path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(6, 4))
     for policy in dict.fromkeys(p["policy"] for p in points):
         for variant, style in zip(VARIANTS, ("-", "--"), strict=True):
-            row = sorted(
-                (p for p in points if p["policy"] == policy and p["variant"] == variant), key=lambda p: p["step"]
-            )
+            row = [p for p in points if p["policy"] == policy and p["variant"] == variant]  # in step order
             x = [p["step"] for p in row]
             y = [p["success_pct"] for p in row]
             line = ax.plot(x, y, style, marker="o", label=f"{policy} ({variant})")[0]
@@ -103,16 +95,14 @@ def main() -> None:
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
     parser.add_argument("--task", default="StackCubes-v0")
     parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
-    parser.add_argument("--steps", type=int, default=12000, help="training steps of the longest checkpoint")
-    parser.add_argument("--every", type=int, default=4000, help="steps between evaluated checkpoints")
     args = parser.parse_args()
     profile = PROFILES[args.profile]
     if args.task not in profile.tasks:
         parser.error(f"task {args.task!r} is not in profile {profile.name!r}: {profile.tasks}")
-    if args.steps % args.every:
-        parser.error(f"--steps {args.steps} is not a multiple of --every {args.every}")
+    if not profile.save_freq or profile.steps % profile.save_freq:
+        parser.error(f"profile {profile.name!r} keeps no checkpoints to compare (save_freq={profile.save_freq})")
     data = record_demos(profile, args.task)
-    points = [p for policy in args.policies for p in curve(profile, args.task, policy, args.steps, args.every, data)]
+    points = [p for policy in args.policies for p in curve(profile, args.task, policy, data)]
     out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}"
     info = machine()
     out.with_suffix(".json").write_text(json.dumps({"machine": info, "points": points}, indent=1))
