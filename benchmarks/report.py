@@ -71,16 +71,15 @@ def _mean_of(dicts: list[dict], key: str) -> float | None:
     return statistics.mean(values) if values else None
 
 
-def markdown(profile, table: list[dict], machine: dict) -> str:
+def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> str:
+    executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
     lines = [
         f"### Profile `{profile.name}`: {profile.obs_type} observations, {profile.n_demos} demos, "
         f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",
         "",
-        f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}."
-        + (
-            f" Evaluated with {', '.join(f'{k}={v}' for k, v in profile.eval_overrides.items())}."
-            * bool(profile.eval_overrides)
-        ),
+        f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}. "
+        f"Evaluated with {executed}.",
+        *([f"Not run yet: {'; '.join(missing)}."] if missing else []),
         "",
         "| task | policy | latent | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
         "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity |",
@@ -123,7 +122,9 @@ def figure(table: list[dict], path: Path, title: str) -> None:
     for ax, task in zip(axes[0], tasks, strict=True):
         labels = [*SUBTASKS[task], "success"]
         for i, (policy, mode) in enumerate(variants):
-            row = next(r for r in table if r["task"] == task and r["policy"] == policy and r["mode"] == mode)
+            row = next((r for r in table if r["task"] == task and r["policy"] == policy and r["mode"] == mode), None)
+            if row is None:  # a run of a partly finished profile
+                continue
             values = [*row["subtask_pct"].values()]
             means = [v[0] for v in values]
             spreads = [v[1] for v in values]
@@ -136,18 +137,20 @@ def figure(table: list[dict], path: Path, title: str) -> None:
         ax.set_ylim(0, 105)
         ax.set_title(task)
         ax.set_ylabel("success %")
-    axes[0][0].legend(loc="lower left", fontsize=8)
+    handles, names = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8)  # below the bars, not over them
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
-def write_report(profile, results: list[dict], machine: dict, out_dir: Path) -> None:
+def write_report(profile, results: list[dict], machine: dict, out_dir: Path, missing: list[str] = ()) -> None:
+    """`missing`: the profile's runs not finished yet (a long profile is reported as it goes)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     table = aggregate(results)
-    payload = {"profile": profile.name, "machine": machine, "rows": table, "runs": results}
+    payload = {"profile": profile.name, "machine": machine, "rows": table, "runs": results, "missing": list(missing)}
     (out_dir / f"{profile.name}.json").write_text(json.dumps(payload, indent=1))
-    (out_dir / f"{profile.name}.md").write_text(markdown(profile, table, machine))
+    (out_dir / f"{profile.name}.md").write_text(markdown(profile, table, machine, list(missing)))
     figure(table, out_dir / f"{profile.name}.png", f"QIL vs ACT, profile {profile.name}")
     print((out_dir / f"{profile.name}.md").read_text())

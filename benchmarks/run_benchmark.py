@@ -127,20 +127,31 @@ def main() -> None:
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
     parser.add_argument("--tasks", nargs="*", help="subset of the profile's tasks")
     parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="write the results of the finished runs, run nothing (lists the rest)",
+    )
     args = parser.parse_args()
     profile = PROFILES[args.profile]
-    if profile.device == "cuda":
+    if profile.device == "cuda" and not args.report_only:
         import torch
 
         if not torch.cuda.is_available():
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
-    results = []
+    results, missing = [], []
     for task in args.tasks or profile.tasks:
-        data = record_demos(profile, task)
+        data = None if args.report_only else record_demos(profile, task)
         for policy in args.policies:
             for seed in profile.train_seeds:
-                results.append(run_one(profile, task, policy, seed, data))
-    write_report(profile, results, machine(), HERE / "results")
+                done = run_path(profile, task, policy, seed) / "result.json"
+                if data is not None:
+                    results.append(run_one(profile, task, policy, seed, data))
+                elif done.is_file():
+                    results.append(json.loads(done.read_text()))
+                else:
+                    missing.append(f"{task} {policy} seed {seed}")
+    write_report(profile, results, machine(), HERE / "results", missing)
 
 
 if __name__ == "__main__":
