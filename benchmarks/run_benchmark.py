@@ -2,9 +2,10 @@
 
 For each task of the profile: record the demos once, then for each policy and training seed train with
 lerobot-train, evaluate with lerobot-eval on seeds never used for the demos (QIL in both latent modes,
-from the same checkpoint) and time `select_action`. Every (profile, task, policy, seed) result is cached
-in `benchmarks/runs/<profile>/.../result.json`, so an interrupted run resumes where it stopped. The
-tables and the figure are written to `benchmarks/results/<profile>.{json,md,png}`.
+from the same checkpoint) and time `select_action`. Each training, each evaluation and each (profile, task,
+policy, seed) result is cached under `benchmarks/runs/<profile>/<task>/<policy>_seed<seed>/`, so an
+interrupted run resumes from the first step not done. The tables and the figure are written to
+`benchmarks/results/<profile>.{json,md,png}`; `--report-only` writes them from the finished runs alone.
 """
 
 import argparse
