@@ -152,6 +152,8 @@ def main() -> None:
                     results.append(json.loads(done.read_text()))
                 else:
                     missing.append(f"{task} {policy} seed {seed}")
+    if not results:
+        sys.exit(f"profile {profile.name!r} has no finished runs yet: nothing to report.")
     write_report(profile, results, machine(), HERE / "results", missing)
 
 
