@@ -73,6 +73,12 @@ def run_path(profile: Profile, task: str, policy: str, seed: int) -> Path:
     return HERE / "runs" / profile.name / task / f"{policy}_seed{seed}"
 
 
+def finished(profile: Profile, task: str, policy: str, seed: int) -> dict | None:
+    """The cached result of a run that has been trained, evaluated and timed; None if it has not."""
+    path = run_path(profile, task, policy, seed) / "result.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def train(profile: Profile, task: str, policy: str, seed: int, data: Path) -> dict:
     """Train one (task, policy, seed) into `run_path(...)/train`; its stats are cached apart from the
     evaluations, so an interrupted evaluation keeps the training."""
@@ -97,9 +103,9 @@ def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides
 
 def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> dict:
     """Train, evaluate (each mode cached) and time one (task, policy, seed); cached in result.json."""
+    if done := finished(profile, task, policy, seed):
+        return done
     run_dir = run_path(profile, task, policy, seed)
-    if (run_dir / "result.json").is_file():
-        return json.loads((run_dir / "result.json").read_text())
     stats = train(profile, task, policy, seed, data)
     checkpoint = run_dir / "train" / "checkpoints" / "last" / "pretrained_model"
     modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("recent_actions", "prior")}
@@ -145,11 +151,9 @@ def main() -> None:
         data = None if args.report_only else record_demos(profile, task)
         for policy in args.policies:
             for seed in profile.train_seeds:
-                done = run_path(profile, task, policy, seed) / "result.json"
-                if data is not None:
-                    results.append(run_one(profile, task, policy, seed, data))
-                elif done.is_file():
-                    results.append(json.loads(done.read_text()))
+                done = run_one(profile, task, policy, seed, data) if data else finished(profile, task, policy, seed)
+                if done:
+                    results.append(done)
                 else:
                     missing.append(f"{task} {policy} seed {seed}")
     if not results:
