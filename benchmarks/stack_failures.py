@@ -23,8 +23,6 @@ from pathlib import Path
 import gymnasium as gym
 import matplotlib
 import numpy as np
-import torch
-from lerobot.envs.utils import preprocess_observation
 from lerobot.utils.import_utils import register_third_party_plugins
 from tqdm import tqdm
 
@@ -35,6 +33,7 @@ register_third_party_plugins()
 from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
 from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, PICK_HALF  # noqa: E402
 from measure import load_checkpoint  # noqa: E402
+from rollout import steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "StackCubes-v0"
@@ -44,17 +43,8 @@ ON_TOP_Z = 2 * BASE_HALF + PICK_HALF - 0.01  # red cube centre within 1 cm of re
 
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
-    obs, _ = env.reset(seed=seed)
-    policy.reset()
-    release_offset, done, info = None, False, {}
-    while not done:
-        batch = preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()})
-        batch["task"] = [env.unwrapped.task_description]
-        with torch.inference_mode():
-            action = post(policy.select_action(pre(batch)))[0].numpy()
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-        state = env.unwrapped.privileged_state()
+    release_offset, info, state = None, {}, {}
+    for action, info, state in steps(policy, pre, post, env, seed):
         lifted = state["pick_pos"][2] > LIFTED_Z
         if release_offset is None and info["subtasks"]["cube_grasped"] and action[7] > 0.5 and lifted:
             release_offset = 100 * float(np.linalg.norm(state["pick_pos"][:2] - state["base_pos"][:2]))

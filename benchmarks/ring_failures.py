@@ -1,0 +1,223 @@
+"""Where a RingInsertion-v0 checkpoint fails: how far off the peg's axis it brings the ring.
+
+Rolls the checkpoint out in the loop of `rollout.py` and classifies every episode from the simulator:
+
+- `inserted`: success;
+- `not picked`: the red ring was never lifted in the fingers;
+- `held at time-out`: the gripper was still commanded closed when the episode ended;
+- `stuck on the peg`: let go with the ring's centre over the peg (within the ring's inner radius of
+  its axis) but not slid down it: it rests on the peg's top or is jammed on it;
+- `dropped off the peg`: let go elsewhere.
+
+The peg leaves the ring 4.5 mm of clearance, so what decides an insertion is the ring's horizontal
+offset from the peg's axis when its bottom reaches the peg's top. Per episode it records that offset
+(`entry_offset_mm`, the first step a held ring's bottom is below the top), the smallest offset while the
+held ring was above the top (`best_offset_mm`: how well the policy aims before it lowers) and the path
+of (offset, ring bottom above the peg top) while held, drawn in the figure. Results in
+`benchmarks/results/ring_failures_<name>.{json,md,png}`.
+
+`--peg-nose MM` asks what a more forgiving stand would give the same checkpoint: every peg gets a
+bullet nose (the upper half of an ellipsoid, the peg's radius wide and MM tall, on the flat top) that
+steers a ring lowered a little off the axis onto the peg. The demos are unchanged by it (the expert
+centres the ring on the axis before lowering it, so the ring does not touch the nose).
+
+    python benchmarks/ring_failures.py --checkpoint <pretrained_model> --name qil_cpu \
+        --set n_action_steps=1 --set temporal_ensemble_coeff=0.01
+"""
+
+import argparse
+import collections
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import matplotlib
+import numpy as np
+from lerobot.utils.import_utils import register_third_party_plugins
+from tqdm import tqdm
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+register_third_party_plugins()
+from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
+from lerobot_env_panda.tasks import TASKS  # noqa: E402
+from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
+    COLOURS,
+    PEG_RADIUS,
+    PEG_TOP,
+    RING_HALF_HEIGHT,
+    RING_INNER,
+    RingInsertion,
+)
+from measure import load_checkpoint  # noqa: E402
+from rollout import steps  # noqa: E402
+
+HERE = Path(__file__).parent
+TASK = "RingInsertion-v0"
+OUTCOMES = ("inserted", "not picked", "held at time-out", "stuck on the peg", "dropped off the peg")
+CLEARANCE_MM = 1000 * (RING_INNER - PEG_RADIUS)
+CLOSED = 0.5  # gripper command below this closes the fingers
+
+
+def nosed_task(nose: float) -> str:
+    """Register RingInsertion with a `nose`-tall (m) bullet nose on every peg; returns its task name."""
+
+    class NosedPegs(RingInsertion):
+        name = f"RingInsertion-nose{1000 * nose:g}mm"
+
+        def objects_xml(self) -> str:
+            xml = super().objects_xml()
+            size = f"{PEG_RADIUS} {PEG_RADIUS} {nose}"
+            geom = f'  <geom class="object" type="ellipsoid" size="{size}" pos="0 0 {PEG_TOP}"/>\n'
+            for colour in COLOURS:
+                head = f'<body name="stand_{colour}" pos="0.5 0 0">\n'
+                xml = xml.replace(head, head + geom)
+            return xml
+
+    TASKS[NosedPegs.name] = NosedPegs
+    return NosedPegs.name
+
+
+def rollout(policy, pre, post, env, seed: int) -> dict:
+    path, entry, best, info, state, action = [], None, None, {}, {}, None
+    for action, info, state in steps(policy, pre, post, env, seed):
+        offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
+        above = 1000 * float(state["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP)
+        if not (info["subtasks"]["ring_picked"] and action[7] < CLOSED):
+            continue
+        path.append((round(offset, 2), round(above, 2)))
+        if above > 0:
+            best = offset if best is None else min(best, offset)
+        elif entry is None and len(path) > 1 and path[-2][1] > 0:
+            entry = offset
+    final_offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
+    if info["is_success"]:
+        outcome = "inserted"
+    elif not info["subtasks"]["ring_picked"]:
+        outcome = "not picked"
+    elif action[7] < CLOSED:
+        outcome = "held at time-out"
+    else:
+        outcome = "stuck on the peg" if final_offset < 1000 * RING_INNER else "dropped off the peg"
+    return {
+        "seed": seed,
+        "outcome": outcome,
+        "entry_offset_mm": entry,
+        "best_offset_mm": best,
+        "final_offset_mm": round(final_offset, 2),
+        "final_ring_z_mm": round(1000 * float(state["ring_pos"][2]), 2),
+        "held_path": path,
+    }
+
+
+def run(checkpoint: str, overrides: dict, seed_sets: dict[str, range], task: str = TASK) -> dict[str, list[dict]]:
+    """Load the checkpoint and the env (`task`: this one or a variant of it) once, roll out every seed of every set."""
+    env_cfg = PandaEnvConfig(task=TASK, obs_type="state")
+    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **overrides}, env_cfg=env_cfg)
+    env = gym.make(f"lerobot_env_panda/{TASK}", task=task, obs_type="state", max_episode_steps=env_cfg.episode_length)
+    try:
+        return {
+            name: [rollout(policy, pre, post, env, s) for s in tqdm(seeds, desc=name)]
+            for name, seeds in seed_sets.items()
+        }
+    finally:
+        env.close()
+
+
+def _stat(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+def summary(episodes: list[dict]) -> dict:
+    counts = collections.Counter(e["outcome"] for e in episodes)
+    entry = [e["entry_offset_mm"] for e in episodes if e["entry_offset_mm"] is not None]
+    best = [e["best_offset_mm"] for e in episodes if e["best_offset_mm"] is not None]
+    return {
+        "episodes": len(episodes),
+        "outcomes": {o: counts[o] for o in OUTCOMES},
+        "entry_offset_mm_median": _stat(entry, 50),
+        "entry_within_clearance": sum(v <= CLEARANCE_MM for v in entry),
+        "lowered_onto_peg": len(entry),
+        "best_offset_mm_median": _stat(best, 50),
+        "best_offset_mm_p90": _stat(best, 90),
+    }
+
+
+def _mm(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
+def write_markdown(out: Path, title: str, summaries: dict) -> str:
+    lines = [title, "", f"Clearance between ring and peg: {CLEARANCE_MM:.1f} mm.", ""]
+    lines.append(
+        "| layouts | episodes | " + " | ".join(OUTCOMES) + " | lowered onto the peg (entry offset <= clearance)"
+        " | entry offset mm median | best aim mm median / p90 |"
+    )
+    lines.append("|---" * (len(OUTCOMES) + 5) + "|")
+    for name, s in summaries.items():
+        cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
+        lines.append(
+            f"| {name} | {s['episodes']} | {cells} | {s['lowered_onto_peg']} ({s['entry_within_clearance']}) | "
+            f"{_mm(s['entry_offset_mm_median'])} | {_mm(s['best_offset_mm_median'])} / {_mm(s['best_offset_mm_p90'])} |"
+        )
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    return "\n".join(lines)
+
+
+def plot(out: Path, episodes: dict[str, list[dict]]) -> None:
+    """Left: best aim above the peg per layout set. Right: held paths of the unseen layouts by outcome."""
+    fig, (hist, paths) = plt.subplots(1, 2, figsize=(10, 3.6))
+    for name, eps in episodes.items():
+        best = [e["best_offset_mm"] for e in eps if e["best_offset_mm"] is not None]
+        hist.hist(best, bins=np.arange(0, 40.5, 1.0), alpha=0.6, label=name)
+    hist.axvline(CLEARANCE_MM, color="k", ls="--", lw=1, label=f"clearance ({CLEARANCE_MM:.1f} mm)")
+    hist.set_xlabel("smallest ring-peg axis offset while above the peg top (mm)")
+    hist.set_ylabel("episodes")
+    hist.legend(fontsize=8)
+    colours = dict(zip(OUTCOMES, ("tab:green", "tab:grey", "tab:orange", "tab:red", "tab:purple"), strict=True))
+    seen = set()
+    for e in list(episodes.values())[-1]:
+        if not e["held_path"]:
+            continue
+        offset, above = np.array(e["held_path"]).T
+        label = None if e["outcome"] in seen else e["outcome"]
+        seen.add(e["outcome"])
+        paths.plot(offset, above, color=colours[e["outcome"]], lw=0.8, alpha=0.7, label=label)
+    paths.axvline(CLEARANCE_MM, color="k", ls="--", lw=1)
+    paths.axhline(0, color="k", lw=0.5)
+    paths.set_xlim(0, 40)
+    paths.set_ylim(-60, 60)
+    paths.set_xlabel("ring-peg axis offset (mm)")
+    paths.set_ylabel("ring bottom above the peg top (mm)")
+    paths.set_title(f"{list(episodes)[-1]}: while held", fontsize=9)
+    paths.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out.with_suffix(".png"), dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", required=True)
+    parser.add_argument("--name", required=True, help="suffix of the results files")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="policy config override")
+    parser.add_argument("--demo-seeds", type=int, default=30, help="the demos used seeds 0..N-1")
+    parser.add_argument("--unseen-episodes", type=int, default=50, help="unseen seeds from 100000")
+    parser.add_argument("--peg-nose", type=float, default=0.0, metavar="MM", help="what-if: a bullet nose on the pegs")
+    args = parser.parse_args()
+    overrides = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.set)}
+    sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
+    task = nosed_task(args.peg_nose / 1000) if args.peg_nose else TASK
+    episodes = run(args.checkpoint, overrides, sets, task)
+    summaries = {name: summary(eps) for name, eps in episodes.items()}
+    out = HERE / "results" / f"ring_failures_{args.name}"
+    result = {"checkpoint": args.checkpoint, "task": task, "overrides": overrides, "summary": summaries}
+    result["episodes"] = episodes
+    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
+    title = f"# {task} failure modes: `{args.checkpoint}` {overrides or ''}"
+    print(write_markdown(out, title, summaries))
+    plot(out, episodes)
+
+
+if __name__ == "__main__":
+    main()
