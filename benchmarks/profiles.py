@@ -104,11 +104,6 @@ PROFILES = {
     "cpu-100demos-ring-seed2": replace(
         _CPU_100, name="cpu-100demos-ring-seed2", tasks=("RingInsertion-v0",), train_seeds=(2,)
     ),
-    # RingInsertion once its environment_state left the distractors out (6 dims; every RingInsertion result
-    # above ran with 14): the `cpu-4k` sizes and 4000 steps, executed as `cpu` (ensembled).
-    "cpu-4k-ring6d": replace(
-        _CPU_4K, name="cpu-4k-ring6d", tasks=("RingInsertion-v0",), eval_overrides=_CPU.eval_overrides
-    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),

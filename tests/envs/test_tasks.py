@@ -175,21 +175,6 @@ def test_ring_layouts_shuffle_colours_over_slots_and_keep_objects_apart(make_env
     assert red_ring_slots == red_stand_slots == {0, 1, 2}
 
 
-def test_ring_environment_state_follows_the_red_objects_only(make_env):
-    env = make_env("RingInsertion-v0")
-    env.reset(seed=3)
-    state = env.task_spec.environment_state(env.model, env.data)
-    for ring in ("ring_green", "ring_blue"):  # distractors: moving them changes nothing observed
-        pos = env.data.xpos[env.model.body(ring).id].copy()
-        set_free_body(env, ring, [pos[0] + 0.02, pos[1] - 0.02, pos[2]])
-    np.testing.assert_array_equal(env.task_spec.environment_state(env.model, env.data), state)
-    red = env.data.xpos[env.model.body("ring_red").id].copy()
-    set_free_body(env, "ring_red", [red[0] + 0.02, red[1], red[2]], yaw=state[3])  # yaw modulo 30 deg
-    moved = env.task_spec.environment_state(env.model, env.data)
-    names = env.task_spec.env_state_names
-    np.testing.assert_allclose(moved - state, [0.02 if n == "red_ring_pos_x" else 0.0 for n in names], atol=1e-9)
-
-
 def test_cubes_stay_in_their_regions(make_env):
     env = make_env("StackCubes-v0")
     for seed in range(30):

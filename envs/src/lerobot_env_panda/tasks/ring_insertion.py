@@ -17,12 +17,8 @@ Subtasks:
 - ``ring_inserted``: the red ring's centre is within 8 mm of the red peg's axis, it is at least
   2 cm below the peg's top (so the peg goes through it) and neither finger touches it.
 
-``environment_state`` (6): red ring position (3, m) and yaw (1, rad, modulo the 12-gon's 30 deg
-symmetry), red stand x, y (2). The distractors are left out: the expert never looks at them, and
-policies trained on 30 demos with their positions observed (14 dims, this task's first layout)
-moved the arm as much for a 1 cm shift of a distractor as for one of the red ring
-(``benchmarks/input_sensitivity.py``), a cue that identifies a demo rather than a target. They stay
-in the scene, so pixel observations still have to tell red from green and blue.
+``environment_state`` (14): red ring position (3, m) and yaw (1, rad, modulo the 12-gon's 30 deg
+symmetry), red stand x, y (2), green ring, blue ring, green stand, blue stand x, y (2 each).
 Only quantities that vary are observed: a resting object's height or tilt is constant up to
 contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
 0.1 mm settle at evaluation into a value of thousands (an earlier layout had the green cube's
@@ -85,7 +81,15 @@ class RingInsertion(Task):
     name = "RingInsertion-v0"
     instruction = "Pick up the red ring and insert it on the red stand."
     subtasks = ("ring_picked", "ring_inserted")
-    env_state_names = (*(f"red_ring_pos_{a}" for a in "xyz"), "red_ring_yaw", "red_stand_pos_x", "red_stand_pos_y")
+    env_state_names = (
+        *(f"red_ring_pos_{a}" for a in "xyz"),
+        "red_ring_yaw",
+        *(
+            f"{obj}_pos_{a}"
+            for obj in ("red_stand", "green_ring", "blue_ring", "green_stand", "blue_stand")
+            for a in "xy"
+        ),
+    )
 
     def objects_xml(self) -> str:
         return "\n".join([*(_ring_xml(c) for c in COLOURS), *(_stand_xml(c) for c in COLOURS)])
@@ -123,8 +127,11 @@ class RingInsertion(Task):
 
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         ring = data.qpos[self._ring_q["red"] : self._ring_q["red"] + 7]
+        others = [data.xpos[self._stands["red"]]]
+        others += [data.xpos[self._rings[c]] for c in ("green", "blue")]
+        others += [data.xpos[self._stands[c]] for c in ("green", "blue")]
         yaw = symmetric_yaw(ring[3:], 2 * np.pi / RING_SEGMENTS)
-        return np.concatenate([ring[:3], [yaw], data.xpos[self._stands["red"]][:2]])
+        return np.concatenate([ring[:3], [yaw], *(xyz[:2] for xyz in others)])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {
