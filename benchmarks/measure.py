@@ -26,12 +26,13 @@ ENV = {
 ENV.setdefault("OMP_NUM_THREADS", "1")
 
 
-def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None) -> dict:
-    """Run `cmd`, tee its output to `log_path`, and sample the RSS of its process tree every 0.2 s."""
+def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None, append: bool = False) -> dict:
+    """Run `cmd`, tee its output to `log_path` (after what it holds if `append`), and sample the RSS of its
+    process tree every 0.2 s."""
     log_path.parent.mkdir(parents=True, exist_ok=True)
     peak = 0
     start = time.perf_counter()
-    with open(log_path, "w") as log:
+    with open(log_path, "a" if append else "w") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=ENV, cwd=cwd)
         ps = psutil.Process(proc.pid)
         stop = threading.Event()
@@ -57,13 +58,21 @@ def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None) -> dict
     return {"wall_s": time.perf_counter() - start, "peak_rss_mb": peak / 2**20}
 
 
-def lerobot_train(args: list[str], out_dir: Path) -> dict:
-    """Run lerobot-train with `--log_freq=1` and return params, median step time and peak RSS."""
-    stats = run_tracked(
-        [str(BIN / "lerobot-train"), *args, f"--output_dir={out_dir}", "--log_freq=1", "--wandb.enable=false"],
-        out_dir.parent / f"{out_dir.name}.train.log",
-    )
-    log = (out_dir.parent / f"{out_dir.name}.train.log").read_text()
+def lerobot_train(args: list[str], out_dir: Path, resume: bool = False) -> dict:
+    """Run lerobot-train with `--log_freq=1` and return params, median step time and peak RSS.
+
+    With `resume` and a checkpoint in `out_dir` (a run stopped part way), LeRobot's own resume continues
+    from the last one with its saved config (`args` are not used then) and the log grows, so the step-time
+    median covers every step run (one repeated after the last checkpoint counts twice); wall time and peak
+    RSS are those of the resumed part (`resumed` says so)."""
+    log_path = out_dir.parent / f"{out_dir.name}.train.log"
+    last = out_dir / "checkpoints" / "last" / "pretrained_model"
+    if resumed := resume and last.is_dir():
+        cmd = [str(BIN / "lerobot-train"), f"--config_path={last / 'train_config.json'}", "--resume=true"]
+    else:
+        cmd = [str(BIN / "lerobot-train"), *args, f"--output_dir={out_dir}", "--log_freq=1", "--wandb.enable=false"]
+    stats = run_tracked(cmd, log_path, append=resumed)
+    log = log_path.read_text()
     update_s = [float(x) for x in re.findall(r"updt_s:([0-9.]+)", log)]
     data_s = [float(x) for x in re.findall(r"data_s:([0-9.]+)", log)]
     warm = slice(min(5, len(update_s) // 2), None)  # the first steps pay for allocation and caches
@@ -74,6 +83,7 @@ def lerobot_train(args: list[str], out_dir: Path) -> dict:
         "data_ms_median": 1000 * statistics.median(data_s[warm]),
         "checkpoint_mb": (out_dir / "checkpoints/last/pretrained_model/model.safetensors").stat().st_size / 2**20,
         "final_losses": _last_metrics(log),
+        "resumed": resumed,
     }
 
 

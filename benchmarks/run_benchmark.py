@@ -48,17 +48,19 @@ def env_args(profile: Profile, task: str) -> list[str]:
     return args
 
 
-def train_one(profile: Profile, policy: str, seed: int, data: Path, out_dir: Path) -> dict:
-    """Train with lerobot-train into `out_dir`; checkpoints every `profile.save_freq` steps (0: only the last)."""
+def train_one(profile: Profile, policy: str, seed: int, data: Path, out_dir: Path, resume: bool = False) -> dict:
+    """Train with lerobot-train into `out_dir`; checkpoints every `profile.save_freq` steps (0: only the last).
+    A run already in `out_dir` is continued from its last checkpoint if `resume`, else started again."""
     args = [f"--policy.type={policy}", *profile.shared_args, f"--policy.device={profile.device}"]
     args += [*(profile.qil_args if policy == "qil" else ()), "--policy.push_to_hub=false"]
     args += [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--steps={profile.steps}"]
     args += [f"--batch_size={profile.batch_size}", "--num_workers=1"]
     args += [f"--save_freq={profile.save_freq or profile.steps}", "--env_eval_freq=0", f"--seed={seed}"]
-    if out_dir.exists():  # an interrupted training run: start it again (only finished runs are cached)
+    resume = resume and (out_dir / "checkpoints" / "last").is_dir()
+    if out_dir.exists() and not resume:
         shutil.rmtree(out_dir)
     print(f"[lerobot-train] {policy} seed {seed}, {profile.steps} steps -> {out_dir.relative_to(HERE)}", flush=True)
-    return lerobot_train(args, out_dir)
+    return lerobot_train(args, out_dir, resume=resume)
 
 
 def cached(path: Path, make) -> dict:
@@ -81,9 +83,10 @@ def finished(profile: Profile, task: str, policy: str, seed: int) -> dict | None
 
 def train(profile: Profile, task: str, policy: str, seed: int, data: Path) -> dict:
     """Train one (task, policy, seed) into `run_path(...)/train`; its stats are cached apart from the
-    evaluations, so an interrupted evaluation keeps the training."""
+    evaluations, so an interrupted evaluation keeps the training, and an interrupted training continues
+    from its last checkpoint (`Profile.save_freq`)."""
     out = run_path(profile, task, policy, seed) / "train"
-    return cached(out.with_suffix(".json"), partial(train_one, profile, policy, seed, data, out))
+    return cached(out.with_suffix(".json"), partial(train_one, profile, policy, seed, data, out, resume=True))
 
 
 def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides: dict) -> dict:
