@@ -213,7 +213,7 @@ def main() -> None:
     out = HERE / "results" / f"ring_failures_{args.name}"
     result = {"checkpoint": args.checkpoint, "task": task, "overrides": overrides, "summary": summaries}
     result["episodes"] = episodes
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
+    out.with_suffix(".json").write_text(json.dumps(result, separators=(",", ":")))  # the paths make it long
     title = f"# {task} failure modes: `{args.checkpoint}` {overrides or ''}"
     print(write_markdown(out, title, summaries))
     plot(out, episodes)
