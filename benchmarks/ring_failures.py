@@ -30,17 +30,14 @@ import collections
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import matplotlib
 import numpy as np
 from lerobot.utils.import_utils import register_third_party_plugins
-from tqdm import tqdm
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
-from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
 from lerobot_env_panda.tasks import TASKS  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
     COLOURS,
@@ -50,8 +47,7 @@ from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
     RING_INNER,
     RingInsertion,
 )
-from measure import load_checkpoint  # noqa: E402
-from rollout import steps  # noqa: E402
+from rollout import roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
@@ -109,20 +105,6 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         "final_ring_z_mm": round(1000 * float(state["ring_pos"][2]), 2),
         "held_path": path,
     }
-
-
-def run(checkpoint: str, overrides: dict, seed_sets: dict[str, range], task: str = TASK) -> dict[str, list[dict]]:
-    """Load the checkpoint and the env (`task`: this one or a variant of it) once, roll out every seed of every set."""
-    env_cfg = PandaEnvConfig(task=TASK, obs_type="state")
-    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **overrides}, env_cfg=env_cfg)
-    env = gym.make(f"lerobot_env_panda/{TASK}", task=task, obs_type="state", max_episode_steps=env_cfg.episode_length)
-    try:
-        return {
-            name: [rollout(policy, pre, post, env, s) for s in tqdm(seeds, desc=name)]
-            for name, seeds in seed_sets.items()
-        }
-    finally:
-        env.close()
 
 
 def _stat(values: list[float], q: float) -> float | None:
@@ -208,7 +190,7 @@ def main() -> None:
     overrides = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.set)}
     sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
     task = nosed_task(args.peg_nose / 1000) if args.peg_nose else TASK
-    episodes = run(args.checkpoint, overrides, sets, task)
+    episodes = roll_out_sets(args.checkpoint, TASK, rollout, sets, overrides, env_task=task)
     summaries = {name: summary(eps) for name, eps in episodes.items()}
     out = HERE / "results" / f"ring_failures_{args.name}"
     result = {"checkpoint": args.checkpoint, "task": task, "overrides": overrides, "summary": summaries}

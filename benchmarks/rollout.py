@@ -1,12 +1,16 @@
-"""One episode of a checkpoint in a hand-written control loop (LeRobot's processors around
-`select_action`, as `examples/5_control_loop.py`), yielding the simulator state after every step so a
-failure analysis can watch what the policy did, not only whether it succeeded."""
+"""A checkpoint's episodes in a hand-written control loop (LeRobot's processors around `select_action`,
+as `examples/5_control_loop.py`), yielding the simulator state after every step so a failure analysis
+can watch what the policy did, not only whether it succeeded."""
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
+import gymnasium as gym
 import numpy as np
 import torch
 from lerobot.envs.utils import preprocess_observation
+from lerobot_env_panda.configs import PandaEnvConfig
+from measure import load_checkpoint
+from tqdm import tqdm
 
 
 def steps(policy, pre, post, env, seed: int) -> Iterator[tuple[np.ndarray, dict, dict]]:
@@ -22,3 +26,28 @@ def steps(policy, pre, post, env, seed: int) -> Iterator[tuple[np.ndarray, dict,
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
         yield action, info, env.unwrapped.privileged_state()
+
+
+def roll_out_sets(
+    checkpoint: str,
+    task: str,
+    episode: Callable[..., dict],
+    seed_sets: dict[str, range],
+    overrides: dict | None = None,
+    env_task: str | None = None,
+) -> dict[str, list[dict]]:
+    """Load the checkpoint (trained on `task`, state observations) and the env once and run
+    `episode(policy, pre, post, env, seed)` for every seed of every set; `env_task` swaps in a variant
+    of `task`'s scene (the same observations)."""
+    env_cfg = PandaEnvConfig(task=task, obs_type="state")
+    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **(overrides or {})}, env_cfg=env_cfg)
+    env = gym.make(
+        f"lerobot_env_panda/{task}", task=env_task or task, obs_type="state", max_episode_steps=env_cfg.episode_length
+    )
+    try:
+        return {
+            name: [episode(policy, pre, post, env, s) for s in tqdm(seeds, desc=name)]
+            for name, seeds in seed_sets.items()
+        }
+    finally:
+        env.close()

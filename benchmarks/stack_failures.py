@@ -20,20 +20,16 @@ import collections
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import matplotlib
 import numpy as np
 from lerobot.utils.import_utils import register_third_party_plugins
-from tqdm import tqdm
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
-from lerobot_env_panda.configs import PandaEnvConfig  # noqa: E402
 from lerobot_env_panda.tasks.stack_cubes import BASE_HALF, PICK_HALF  # noqa: E402
-from measure import load_checkpoint  # noqa: E402
-from rollout import steps  # noqa: E402
+from rollout import roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "StackCubes-v0"
@@ -55,20 +51,6 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
     else:
         outcome = "on top, off-centre" if state["pick_pos"][2] > ON_TOP_Z else "fell off"
     return {"seed": seed, "outcome": outcome, "release_offset_cm": release_offset}
-
-
-def run(checkpoint: str, seed_sets: dict[str, range]) -> dict[str, list[dict]]:
-    """Load the checkpoint and the env once, roll out every seed of every set."""
-    env_cfg = PandaEnvConfig(task=TASK, obs_type="state")
-    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu"}, env_cfg=env_cfg)
-    env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state", max_episode_steps=env_cfg.episode_length)
-    try:
-        return {
-            name: [rollout(policy, pre, post, env, s) for s in tqdm(seeds, desc=name)]
-            for name, seeds in seed_sets.items()
-        }
-    finally:
-        env.close()
 
 
 def _cm(value: float | None) -> str:
@@ -94,7 +76,7 @@ def main() -> None:
     parser.add_argument("--unseen-episodes", type=int, default=50, help="unseen seeds from 100000")
     args = parser.parse_args()
     sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
-    episodes = run(args.checkpoint, sets)
+    episodes = roll_out_sets(args.checkpoint, TASK, rollout, sets)
     summaries = {name: summary(eps) for name, eps in episodes.items()}
     result = {"checkpoint": args.checkpoint, "summary": summaries, "episodes": episodes}
     out = HERE / "results" / f"stack_failures_{args.name}"
