@@ -58,6 +58,12 @@ def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None, append:
     return {"wall_s": time.perf_counter() - start, "peak_rss_mb": peak / 2**20}
 
 
+def last_checkpoint(out_dir: Path) -> Path | None:
+    """The `pretrained_model` of a lerobot-train output dir's last checkpoint, if it has one."""
+    last = out_dir / "checkpoints" / "last" / "pretrained_model"
+    return last if last.is_dir() else None
+
+
 def lerobot_train(args: list[str], out_dir: Path, resume: bool = False) -> dict:
     """Run lerobot-train with `--log_freq=1` and return params, median step time and peak RSS.
 
@@ -66,8 +72,8 @@ def lerobot_train(args: list[str], out_dir: Path, resume: bool = False) -> dict:
     median covers every step run (one repeated after the last checkpoint counts twice); wall time and peak
     RSS are those of the resumed part (`resumed` says so)."""
     log_path = out_dir.parent / f"{out_dir.name}.train.log"
-    last = out_dir / "checkpoints" / "last" / "pretrained_model"
-    if resumed := resume and last.is_dir():
+    last = last_checkpoint(out_dir) if resume else None
+    if resumed := last is not None:
         cmd = [str(BIN / "lerobot-train"), f"--config_path={last / 'train_config.json'}", "--resume=true"]
     else:
         cmd = [str(BIN / "lerobot-train"), *args, f"--output_dir={out_dir}", "--log_freq=1", "--wandb.enable=false"]

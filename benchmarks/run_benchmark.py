@@ -18,7 +18,7 @@ from functools import partial
 from pathlib import Path
 
 import psutil
-from measure import BIN, ENV, lerobot_eval, lerobot_train, select_action_latency
+from measure import BIN, ENV, last_checkpoint, lerobot_eval, lerobot_train, select_action_latency
 from profiles import PROFILES, Profile
 from report import write_report
 
@@ -56,7 +56,7 @@ def train_one(profile: Profile, policy: str, seed: int, data: Path, out_dir: Pat
     args += [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--steps={profile.steps}"]
     args += [f"--batch_size={profile.batch_size}", "--num_workers=1"]
     args += [f"--save_freq={profile.save_freq or profile.steps}", "--env_eval_freq=0", f"--seed={seed}"]
-    resume = resume and (out_dir / "checkpoints" / "last").is_dir()
+    resume = resume and last_checkpoint(out_dir) is not None
     if out_dir.exists() and not resume:
         shutil.rmtree(out_dir)
     print(f"[lerobot-train] {policy} seed {seed}, {profile.steps} steps -> {out_dir.relative_to(HERE)}", flush=True)
