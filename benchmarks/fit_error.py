@@ -1,0 +1,125 @@
+"""How far a checkpoint's predicted arm targets are from the expert's, in millimetres at the gripper.
+
+Open loop, on recorded frames: for each frame the policy predicts a chunk from the recorded observation
+and the first `--horizon` predicted joint targets are compared with the recorded ones after forward
+kinematics of the grip site (MuJoCo, the env's own model). Frames of the training demos tell how well the
+policy fits what it saw; frames of demos recorded with other seeds tell how well it generalises. Neither
+involves the policy's own mistakes compounding, so a closed-loop failure on layouts whose frames fit to
+~1 mm is a compounding problem, and one whose frames are ~1 cm off is a fitting problem.
+
+RingInsertion frames are also split by phase: "over the peg" are the frames whose red ring is lifted and
+within 3 cm of the red stand's axis (the align, lower and insert phases). QIL predicts with its `prior`
+latent (no action history needed), ACT with its latent's mean, as at deployment. Results in
+`benchmarks/results/fit_error_<name>.{json,md}`.
+
+    python benchmarks/fit_error.py --name ring_cpu --task RingInsertion-v0 \
+        --dataset train=benchmarks/runs/cpu/data/ringinsertion_v0 --dataset heldout=<root> \
+        --checkpoint qil=<pretrained_model> --checkpoint act=<pretrained_model>
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from lerobot_env_panda.kinematics import ArmIK
+from measure import load_checkpoint
+
+HERE = Path(__file__).parent
+ARM = slice(0, 7)
+OVER_PEG_M = 0.03
+LIFTED_M = 0.03
+
+
+def frames_of(ds: LeRobotDataset, n: int) -> list[dict]:
+    picks = np.random.default_rng(0).choice(len(ds), size=min(n, len(ds)), replace=False)
+    return [ds[int(i)] for i in sorted(picks)]
+
+
+def over_peg(ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
+    """(N,) bool: the red ring is lifted and within OVER_PEG_M of the red stand's axis (RingInsertion)."""
+    names = list(ds.features[OBS_ENV_STATE]["names"])
+    if "red_stand_pos_x" not in names:
+        return np.zeros(len(frames), bool)
+    state = torch.stack([f[OBS_ENV_STATE] for f in frames]).numpy()
+    ring = state[:, [names.index("red_ring_pos_x"), names.index("red_ring_pos_y")]]
+    stand = state[:, [names.index("red_stand_pos_x"), names.index("red_stand_pos_y")]]
+    lifted = state[:, names.index("red_ring_pos_z")] > LIFTED_M
+    return lifted & (np.linalg.norm(ring - stand, axis=1) < OVER_PEG_M)
+
+
+def grip_errors_mm(checkpoint: str, ds: LeRobotDataset, frames: list[dict], ik: ArmIK, horizon: int) -> np.ndarray:
+    """(N, horizon) grip-site distance (mm) between predicted and recorded joint targets."""
+    is_qil = json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil"
+    overrides = {"device": "cpu", **({"latent_source": "prior"} if is_qil else {})}
+    policy, pre, post = load_checkpoint(checkpoint, overrides, ds_meta=ds.meta)
+    policy.eval()
+    keys = [k for k in frames[0] if k.startswith("observation.")]
+    batch = pre({**{k: torch.stack([f[k] for f in frames]) for k in keys}, "task": [f["task"] for f in frames]})
+    with torch.inference_mode():
+        predicted = post(policy.predict_action_chunk(batch))[:, :horizon, ARM].numpy()  # (N, H, 7) rad
+    recorded = torch.stack([f[ACTION][:horizon] for f in frames])[..., ARM].numpy()  # (N, H, 7)
+    is_pad = torch.stack([f["action_is_pad"][:horizon] for f in frames]).numpy()
+    errors = np.full(predicted.shape[:2], np.nan)
+    for i, j in zip(*np.nonzero(~is_pad), strict=True):
+        errors[i, j] = 1000 * np.linalg.norm(ik.site_pose(predicted[i, j])[0] - ik.site_pose(recorded[i, j])[0])
+    return errors
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--name", required=True, help="suffix of the results files")
+    parser.add_argument("--task", required=True, help="the panda task the datasets were recorded on")
+    parser.add_argument("--dataset", action="append", required=True, metavar="LABEL=ROOT")
+    parser.add_argument("--checkpoint", action="append", required=True, metavar="LABEL=PATH")
+    parser.add_argument("--frames", type=int, default=600, help="frames drawn from each dataset")
+    parser.add_argument("--horizon", type=int, default=5, help="first predicted steps compared")
+    args = parser.parse_args()
+    env = gym.make(f"lerobot_env_panda/{args.task}", task=args.task, obs_type="state")
+    ik = ArmIK(env.unwrapped.model, rest_qpos=np.zeros(7))
+    rows = []
+    for data_label, root in (item.split("=", 1) for item in args.dataset):
+        repo_id = f"local/{Path(root).name}"
+        fps = LeRobotDatasetMetadata(repo_id, root=root).fps
+        ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(args.horizon)]})
+        frames = frames_of(ds, args.frames)
+        groups = {"all frames": np.ones(len(frames), bool), "over the peg": over_peg(ds, frames)}
+        for ckpt_label, path in (item.split("=", 1) for item in args.checkpoint):
+            errors = grip_errors_mm(path, ds, frames, ik, args.horizon)
+            for group, mask in groups.items():
+                if mask.any():
+                    e = errors[mask][~np.isnan(errors[mask])]
+                    rows.append(
+                        {
+                            "dataset": data_label,
+                            "checkpoint": ckpt_label,
+                            "frames": group,
+                            "n": int(mask.sum()),
+                            "median_mm": float(np.median(e)),
+                            "p90_mm": float(np.percentile(e, 90)),
+                        }
+                    )
+    env.close()
+    out = HERE / "results" / f"fit_error_{args.name}"
+    out.with_suffix(".json").write_text(json.dumps({**vars(args), "rows": rows}, indent=1))
+    lines = [
+        f"# Open-loop grip-site error of the first {args.horizon} predicted targets (mm): {args.task}",
+        "",
+        "| dataset | checkpoint | frames | n | median | p90 |",
+        "|---|---|---|---|---|---|",
+        *(
+            f"| {r['dataset']} | {r['checkpoint']} | {r['frames']} | {r['n']} | "
+            f"{r['median_mm']:.1f} | {r['p90_mm']:.1f} |"
+            for r in rows
+        ),
+    ]
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
