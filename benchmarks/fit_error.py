@@ -9,30 +9,44 @@ involves the policy's own mistakes compounding, so a closed-loop failure on layo
 
 RingInsertion frames are also split by phase: "over the peg" are the frames whose red ring is lifted and
 within 3 cm of the red stand's axis (the align, lower and insert phases). QIL predicts with its `prior`
-latent (no action history needed), ACT with its latent's mean, as at deployment. Results in
+latent (no action history needed), ACT with its latent's mean, as at deployment. "hold the state" is the
+reference that predicts no motion (every target = the current joint state). Results in
 `benchmarks/results/fit_error_<name>.{json,md}`.
 
     python benchmarks/fit_error.py --name ring_cpu --task RingInsertion-v0 \
-        --dataset train=benchmarks/runs/cpu/data/ringinsertion_v0 --dataset heldout=<root> \
+        --dataset train=benchmarks/runs/cpu/data/ringinsertion_v0 \
         --checkpoint qil=<pretrained_model> --checkpoint act=<pretrained_model>
+
+The held-out demos (`--heldout` episodes from `--heldout-seed`, past the benchmark's demo seeds 0-29) are
+recorded once with `lerobot-panda-record` under `benchmarks/runs/heldout/`.
 """
 
 import argparse
 import json
+import subprocess
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
-from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
-from measure import load_checkpoint
+from measure import BIN, ENV, load_checkpoint
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
 OVER_PEG_M = 0.03
 LIFTED_M = 0.03
+
+
+def heldout_demos(task: str, episodes: int, seed: int) -> Path:
+    root = HERE / "runs" / "heldout" / f"{task.lower().replace('-', '_')}_seed{seed}_n{episodes}"
+    if not root.exists():
+        cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
+        cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", "state"]
+        subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
+    return root
 
 
 def frames_of(ds: LeRobotDataset, n: int) -> list[dict]:
@@ -52,8 +66,8 @@ def over_peg(ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
     return lifted & (np.linalg.norm(ring - stand, axis=1) < OVER_PEG_M)
 
 
-def grip_errors_mm(checkpoint: str, ds: LeRobotDataset, frames: list[dict], ik: ArmIK, horizon: int) -> np.ndarray:
-    """(N, horizon) grip-site distance (mm) between predicted and recorded joint targets."""
+def predicted_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], horizon: int) -> np.ndarray:
+    """(N, horizon, 7) arm-joint targets the checkpoint predicts from each frame's observation (rad)."""
     is_qil = json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil"
     overrides = {"device": "cpu", **({"latent_source": "prior"} if is_qil else {})}
     policy, pre, post = load_checkpoint(checkpoint, overrides, ds_meta=ds.meta)
@@ -61,7 +75,18 @@ def grip_errors_mm(checkpoint: str, ds: LeRobotDataset, frames: list[dict], ik: 
     keys = [k for k in frames[0] if k.startswith("observation.")]
     batch = pre({**{k: torch.stack([f[k] for f in frames]) for k in keys}, "task": [f["task"] for f in frames]})
     with torch.inference_mode():
-        predicted = post(policy.predict_action_chunk(batch))[:, :horizon, ARM].numpy()  # (N, H, 7) rad
+        return post(policy.predict_action_chunk(batch))[:, :horizon, ARM].numpy()
+
+
+def held_state(frames: list[dict], horizon: int) -> np.ndarray:
+    """(N, horizon, 7) the reference that predicts nothing: every target is the current joint state."""
+    state = torch.stack([f[OBS_STATE][ARM] for f in frames]).numpy()
+    return np.repeat(state[:, None], horizon, axis=1)
+
+
+def grip_errors_mm(predicted: np.ndarray, frames: list[dict], ik: ArmIK) -> np.ndarray:
+    """(N, horizon) grip-site distance (mm) between predicted and recorded joint targets (NaN where padded)."""
+    horizon = predicted.shape[1]
     recorded = torch.stack([f[ACTION][:horizon] for f in frames])[..., ARM].numpy()  # (N, H, 7)
     is_pad = torch.stack([f["action_is_pad"][:horizon] for f in frames]).numpy()
     errors = np.full(predicted.shape[:2], np.nan)
@@ -78,18 +103,26 @@ def main() -> None:
     parser.add_argument("--checkpoint", action="append", required=True, metavar="LABEL=PATH")
     parser.add_argument("--frames", type=int, default=600, help="frames drawn from each dataset")
     parser.add_argument("--horizon", type=int, default=5, help="first predicted steps compared")
+    parser.add_argument("--heldout", type=int, default=10, help="held-out demos to record and compare on (0: none)")
+    parser.add_argument("--heldout-seed", type=int, default=30)
     args = parser.parse_args()
+    datasets = [item.split("=", 1) for item in args.dataset]
+    if args.heldout:
+        datasets.append(("heldout", str(heldout_demos(args.task, args.heldout, args.heldout_seed))))
     env = gym.make(f"lerobot_env_panda/{args.task}", task=args.task, obs_type="state")
     ik = ArmIK(env.unwrapped.model, rest_qpos=np.zeros(7))
     rows = []
-    for data_label, root in (item.split("=", 1) for item in args.dataset):
+    for data_label, root in datasets:
         repo_id = f"local/{Path(root).name}"
         fps = LeRobotDatasetMetadata(repo_id, root=root).fps
         ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(args.horizon)]})
         frames = frames_of(ds, args.frames)
         groups = {"all frames": np.ones(len(frames), bool), "over the peg": over_peg(ds, frames)}
+        predictions = {"hold the state": held_state(frames, args.horizon)}
         for ckpt_label, path in (item.split("=", 1) for item in args.checkpoint):
-            errors = grip_errors_mm(path, ds, frames, ik, args.horizon)
+            predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
+        for ckpt_label, predicted in predictions.items():
+            errors = grip_errors_mm(predicted, frames, ik)
             for group, mask in groups.items():
                 if mask.any():
                     e = errors[mask][~np.isnan(errors[mask])]
@@ -105,7 +138,11 @@ def main() -> None:
                     )
     env.close()
     out = HERE / "results" / f"fit_error_{args.name}"
-    out.with_suffix(".json").write_text(json.dumps({**vars(args), "rows": rows}, indent=1))
+    payload = {
+        **vars(args),
+        "dataset": [f"{label}={Path(root).resolve().relative_to(HERE.parent)}" for label, root in datasets],
+    }
+    out.with_suffix(".json").write_text(json.dumps({**payload, "rows": rows}, indent=1))
     lines = [
         f"# Open-loop grip-site error of the first {args.horizon} predicted targets (mm): {args.task}",
         "",
