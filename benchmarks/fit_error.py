@@ -7,10 +7,11 @@ policy fits what it saw; frames of demos recorded with other seeds tell how well
 involves the policy's own mistakes compounding, so a closed-loop failure on layouts whose frames fit to
 ~1 mm is a compounding problem, and one whose frames are ~1 cm off is a fitting problem.
 
-RingInsertion frames are also split by phase: "over the peg" are the frames whose red ring is lifted and
-within 3 cm of the red stand's axis (the align, lower and insert phases). QIL predicts with its `prior`
-latent (no action history needed), ACT with its latent's mean, as at deployment. "hold the state" is the
-reference that predicts no motion (every target = the current joint state). Results in
+"placing" frames are those whose carried object (RingInsertion's red ring, StackCubes' red cube) is lifted
+and within 3 cm of its target's axis (the red stand, the green cube): the align, lower and release
+phases. QIL predicts with its `prior` latent (no action history needed), ACT with its latent's mean, as
+at deployment. "hold the state" is the reference that predicts no motion (every target = the current
+joint state). Results in
 `benchmarks/results/fit_error_<name>.{json,md}`.
 
     python benchmarks/fit_error.py --name ring_cpu --task RingInsertion-v0 \
@@ -36,8 +37,9 @@ from measure import BIN, ENV, load_checkpoint
 
 HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
-OVER_PEG_M = 0.03
-LIFTED_M = 0.03
+NEAR_M = 0.03
+LIFTED_M = 0.02
+PLACING = {"RingInsertion-v0": ("red_ring", "red_stand"), "StackCubes-v0": ("red_cube", "green_cube")}
 
 
 def heldout_demos(task: str, episodes: int, seed: int) -> Path:
@@ -54,16 +56,17 @@ def frames_of(ds: LeRobotDataset, n: int) -> list[dict]:
     return [ds[int(i)] for i in sorted(picks)]
 
 
-def over_peg(ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
-    """(N,) bool: the red ring is lifted and within OVER_PEG_M of the red stand's axis (RingInsertion)."""
-    names = list(ds.features[OBS_ENV_STATE]["names"])
-    if "red_stand_pos_x" not in names:
+def placing(task: str, ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
+    """(N,) bool: the carried object is lifted (2 cm above its lowest) and within NEAR_M of the target's axis."""
+    if task not in PLACING:
         return np.zeros(len(frames), bool)
+    carried, target = PLACING[task]
+    names = list(ds.features[OBS_ENV_STATE]["names"])
     state = torch.stack([f[OBS_ENV_STATE] for f in frames]).numpy()
-    ring = state[:, [names.index("red_ring_pos_x"), names.index("red_ring_pos_y")]]
-    stand = state[:, [names.index("red_stand_pos_x"), names.index("red_stand_pos_y")]]
-    lifted = state[:, names.index("red_ring_pos_z")] > LIFTED_M
-    return lifted & (np.linalg.norm(ring - stand, axis=1) < OVER_PEG_M)
+    xy = [names.index(f"{carried}_pos_{a}") for a in "xy"], [names.index(f"{target}_pos_{a}") for a in "xy"]
+    height = state[:, names.index(f"{carried}_pos_z")]
+    near = np.linalg.norm(state[:, xy[0]] - state[:, xy[1]], axis=1) < NEAR_M
+    return near & (height > height.min() + LIFTED_M)
 
 
 def predicted_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], horizon: int) -> np.ndarray:
@@ -117,7 +120,7 @@ def main() -> None:
         fps = LeRobotDatasetMetadata(repo_id, root=root).fps
         ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(args.horizon)]})
         frames = frames_of(ds, args.frames)
-        groups = {"all frames": np.ones(len(frames), bool), "over the peg": over_peg(ds, frames)}
+        groups = {"all frames": np.ones(len(frames), bool), "placing": placing(args.task, ds, frames)}
         predictions = {"hold the state": held_state(frames, args.horizon)}
         for ckpt_label, path in (item.split("=", 1) for item in args.checkpoint):
             predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
