@@ -11,8 +11,8 @@ involves the policy's own mistakes compounding, so a closed-loop failure on layo
 and within 3 cm of its target's axis (the red stand, the green cube): the align, lower and release
 phases. QIL predicts with its `prior` latent (no action history needed), ACT with its latent's mean, as
 at deployment. "hold the state" is the reference that predicts no motion (every target = the current
-joint state). Results in
-`benchmarks/results/fit_error_<name>.{json,md}`.
+joint state). "horizontal" leaves out the vertical error (the timing of a descent), which a peg forgives.
+Results in `benchmarks/results/fit_error_<name>.{json,md}`.
 
     python benchmarks/fit_error.py --name ring_cpu --task RingInsertion-v0 \
         --dataset train=benchmarks/runs/cpu/data/ringinsertion_v0 \
@@ -88,13 +88,13 @@ def held_state(frames: list[dict], horizon: int) -> np.ndarray:
 
 
 def grip_errors_mm(predicted: np.ndarray, frames: list[dict], ik: ArmIK) -> np.ndarray:
-    """(N, horizon) grip-site distance (mm) between predicted and recorded joint targets (NaN where padded)."""
+    """(N, horizon, 3) grip-site offset (mm, world x y z) of predicted from recorded targets (NaN where padded)."""
     horizon = predicted.shape[1]
     recorded = torch.stack([f[ACTION][:horizon] for f in frames])[..., ARM].numpy()  # (N, H, 7)
     is_pad = torch.stack([f["action_is_pad"][:horizon] for f in frames]).numpy()
-    errors = np.full(predicted.shape[:2], np.nan)
+    errors = np.full((*predicted.shape[:2], 3), np.nan)
     for i, j in zip(*np.nonzero(~is_pad), strict=True):
-        errors[i, j] = 1000 * np.linalg.norm(ik.site_pose(predicted[i, j])[0] - ik.site_pose(recorded[i, j])[0])
+        errors[i, j] = 1000 * (ik.site_pose(predicted[i, j])[0] - ik.site_pose(recorded[i, j])[0])
     return errors
 
 
@@ -128,7 +128,9 @@ def main() -> None:
             errors = grip_errors_mm(predicted, frames, ik)
             for group, mask in groups.items():
                 if mask.any():
-                    e = errors[mask][~np.isnan(errors[mask])]
+                    offsets = errors[mask].reshape(-1, 3)
+                    offsets = offsets[~np.isnan(offsets).any(axis=1)]
+                    e, horizontal = np.linalg.norm(offsets, axis=1), np.linalg.norm(offsets[:, :2], axis=1)
                     rows.append(
                         {
                             "dataset": data_label,
@@ -137,6 +139,8 @@ def main() -> None:
                             "n": int(mask.sum()),
                             "median_mm": float(np.median(e)),
                             "p90_mm": float(np.percentile(e, 90)),
+                            "horizontal_median_mm": float(np.median(horizontal)),
+                            "horizontal_p90_mm": float(np.percentile(horizontal, 90)),
                         }
                     )
     env.close()
@@ -149,11 +153,11 @@ def main() -> None:
     lines = [
         f"# Open-loop grip-site error of the first {args.horizon} predicted targets (mm): {args.task}",
         "",
-        "| dataset | checkpoint | frames | n | median | p90 |",
-        "|---|---|---|---|---|---|",
+        "| dataset | checkpoint | frames | n | median | p90 | horizontal median | horizontal p90 |",
+        "|---|---|---|---|---|---|---|---|",
         *(
-            f"| {r['dataset']} | {r['checkpoint']} | {r['frames']} | {r['n']} | "
-            f"{r['median_mm']:.1f} | {r['p90_mm']:.1f} |"
+            f"| {r['dataset']} | {r['checkpoint']} | {r['frames']} | {r['n']} | {r['median_mm']:.1f} | "
+            f"{r['p90_mm']:.1f} | {r['horizontal_median_mm']:.1f} | {r['horizontal_p90_mm']:.1f} |"
             for r in rows
         ),
     ]
