@@ -104,16 +104,6 @@ PROFILES = {
     "cpu-100demos-ring-seed2": replace(
         _CPU_100, name="cpu-100demos-ring-seed2", tasks=("RingInsertion-v0",), train_seeds=(2,)
     ),
-    # QIL predicting each action as an offset from the current joint state (`residual_actions`): its
-    # RingInsertion fit was 6-10 mm at the gripper even on training frames (results/fit_error_ring_cpu.md),
-    # more than the peg's clearance. The `cpu-4k` sizes and 4000 steps, executed as `cpu` (ensembled).
-    "cpu-4k-residual": replace(
-        _CPU_4K,
-        name="cpu-4k-residual",
-        tasks=("RingInsertion-v0", "StackCubes-v0"),
-        qil_args=(*_QIL, "--policy.residual_actions=true"),
-        eval_overrides=_CPU.eval_overrides,
-    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),

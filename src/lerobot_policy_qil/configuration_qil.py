@@ -59,11 +59,6 @@ class QILConfig(ACTConfig):
             directly; measured worse (see "Defaults" below).
         reconstruction_loss: "l1" (ACT's choice) or "l2" (the paper's Eq. 12), averaged over the
             non-padded actions of the chunk.
-        residual_actions: The decoder predicts each action of the chunk as an offset from the current
-            joint state (moved into the action's normalization), not as an absolute target. Needs an
-            `observation.state` of the action's size whose dims are the same joints in the same order
-            (true for the Panda suite: 7 arm joints + gripper); the losses and the executed actions are
-            unchanged, only what the network has to produce is smaller. False is ACT's (absolute) output.
         latent_source: Where `z_q` comes from at inference. Both are trained in every run, so one checkpoint
             supports both and the field can be overridden at eval (`--policy.latent_source=prior`).
             - "recent_actions": the paper's DEPLOYQIL (Algorithm 1): the policy keeps the last `chunk_size`
@@ -117,7 +112,6 @@ class QILConfig(ACTConfig):
 
     # Losses.
     reconstruction_loss: str = "l1"
-    residual_actions: bool = False
 
     # Inference latent.
     latent_source: str = "recent_actions"
@@ -176,14 +170,6 @@ class QILConfig(ACTConfig):
     def validate_features(self) -> None:
         if self.action_feature is None:
             raise ValueError("QIL needs an `action` feature in the dataset (or env) to predict; none was found.")
-        if self.residual_actions:
-            state, action = self.robot_state_feature, self.action_feature
-            if state is None or state.shape != action.shape:
-                raise ValueError(
-                    "`residual_actions=True` predicts actions as offsets from `observation.state`, so it needs a "
-                    f"state of the action's shape {tuple(action.shape)}; got "
-                    f"{None if state is None else tuple(state.shape)}."
-                )
         super().validate_features()
 
     @property

@@ -112,7 +112,7 @@ class QILPolicy(ACTPolicy):
             recent = self._recent_actions(batch, encoder_out.shape[1])  # (B, chunk, A)
             z_q = self.quantizer(self.action_encoder(recent).z_c).z_q
         latent = torch.cat([z_q, self._style(batch, z_q.shape[0], encoded=None)], dim=-1)
-        return self._decode(batch, encoder_out, encoder_pos, latent)
+        return self.model.decode(encoder_out, encoder_pos, latent)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Training / validation loss on a batch of normalized data.
@@ -128,7 +128,7 @@ class QILPolicy(ACTPolicy):
         quantized = self.quantizer(encoded.z_c)  # z_q: (B, m)
         encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch))
         latent = torch.cat([quantized.z_q, self._style(batch, actions.shape[0], encoded)], dim=-1)
-        actions_hat = self._decode(batch, encoder_out, encoder_pos, latent)  # (B, chunk, A)
+        actions_hat = self.model.decode(encoder_out, encoder_pos, latent)  # (B, chunk, A)
 
         valid = ~is_pad.unsqueeze(-1)  # (B, chunk, 1)
         err = (actions_hat - actions).abs() if self.config.reconstruction_loss == "l1" else (actions_hat - actions) ** 2
@@ -150,13 +150,6 @@ class QILPolicy(ACTPolicy):
             loss = loss + self.config.style_kl_weight * style_kl
             loss_dict["style_kl_loss"] = style_kl.item()
         return loss, loss_dict
-
-    def _decode(self, batch: dict[str, Tensor], encoder_out: Tensor, encoder_pos: Tensor, latent: Tensor) -> Tensor:
-        """The (B, chunk, A) normalized chunk; with `residual_actions`, offsets from the current joint state."""
-        chunk = self.model.decode(encoder_out, encoder_pos, latent)
-        if self.config.residual_actions:
-            chunk = chunk + self.state_to_action(batch[OBS_STATE]).unsqueeze(1)
-        return chunk
 
     def _images(self, batch: dict[str, Tensor]) -> list[Tensor]:
         """One (B, 3, H, W) tensor per configured camera, in config order."""

@@ -112,30 +112,6 @@ def test_state_is_mapped_into_the_action_normalization():
     torch.testing.assert_close(mapping(state_norm), (raw + 1.0) / 0.5, atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("residual", [False, True])
-def test_residual_actions_are_offsets_from_the_current_joint_state(residual):
-    """With a decoder head that outputs 0, a residual policy holds the current state; an absolute one outputs 0."""
-    policy = QILPolicy(tiny_config(residual_actions=residual, latent_source="prior")).eval()
-    with torch.no_grad():
-        policy.model.action_head.weight.zero_()
-        policy.model.action_head.bias.zero_()
-    obs = observation(random_batch(policy.config, batch_size=3))
-    chunk = policy.predict_action_chunk(obs)  # (3, chunk, 8)
-    held = policy.state_to_action(obs["observation.state"])[:, None].expand_as(chunk)
-    torch.testing.assert_close(chunk, held if residual else torch.zeros_like(chunk))
-    # Training decodes the same way: a chunk that holds the state costs the residual policy nothing.
-    target = {**obs, "action": held.clone(), "action_is_pad": torch.zeros(3, 5, dtype=torch.bool)}
-    _, info = policy.train().forward(target)
-    assert (info["reconstruction_loss"] < 1e-6) == residual
-
-
-def test_residual_actions_need_a_state_of_the_actions_shape():
-    config = tiny_config(residual_actions=True)
-    del config.input_features["observation.state"]
-    with pytest.raises(ValueError, match="residual_actions.*state of the action's shape"):
-        QILPolicy(config)
-
-
 @pytest.mark.parametrize("source", ["recent_actions", "prior"])
 def test_select_action_is_finite_in_both_latent_modes(source):
     policy = QILPolicy(tiny_config(latent_source=source)).eval()
