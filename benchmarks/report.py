@@ -103,14 +103,16 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
 def ratio_lines(table: list[dict]) -> list[str]:
     """QIL / ACT per task and latent mode for the cost figures the issue's targets name (< 1 = QIL cheaper)."""
     keys = ("train_step_ms", "peak_rss_mb", "select_action_ms_p50", "chunk_ms_p50")
-    lines = ["", "QIL / ACT (1.00 = equal, < 1 = QIL cheaper):", "", "| task | latent | " + " | ".join(keys) + " |"]
-    lines.append("|---|---|" + "---|" * len(keys))
+    rows = []
     for row in table:
         act = next((r for r in table if r["task"] == row["task"] and r["policy"] == "act"), None)
         if row["policy"] == "qil" and act is not None:
             ratios = " | ".join(f"{row[k] / act[k]:.2f}" for k in keys)
-            lines.append(f"| {row['task']} | {row['mode']} | {ratios} |")
-    return lines
+            rows.append(f"| {row['task']} | {row['mode']} | {ratios} |")
+    if not rows:  # no task has both policies (e.g. a QIL-only ablation)
+        return []
+    header = ["", "QIL / ACT (1.00 = equal, < 1 = QIL cheaper):", "", "| task | latent | " + " | ".join(keys) + " |"]
+    return [*header, "|---|---|" + "---|" * len(keys), *rows]
 
 
 def figure(table: list[dict], path: Path, title: str) -> None:
