@@ -33,7 +33,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
-from measure import BIN, ENV, load_checkpoint
+from measure import BIN, ENV, open_loop_predictor, sample_frames
 
 HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
@@ -51,11 +51,6 @@ def heldout_demos(task: str, episodes: int, seed: int) -> Path:
     return root
 
 
-def frames_of(ds: LeRobotDataset, n: int) -> list[dict]:
-    picks = np.random.default_rng(0).choice(len(ds), size=min(n, len(ds)), replace=False)
-    return [ds[int(i)] for i in sorted(picks)]
-
-
 def placing(task: str, ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
     """(N,) bool: the carried object is lifted (2 cm above its lowest) and within NEAR_M of the target's axis."""
     if task not in PLACING:
@@ -71,14 +66,8 @@ def placing(task: str, ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
 
 def predicted_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], horizon: int) -> np.ndarray:
     """(N, horizon, 7) arm-joint targets the checkpoint predicts from each frame's observation (rad)."""
-    is_qil = json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil"
-    overrides = {"device": "cpu", **({"latent_source": "prior"} if is_qil else {})}
-    policy, pre, post = load_checkpoint(checkpoint, overrides, ds_meta=ds.meta)
-    policy.eval()
-    keys = [k for k in frames[0] if k.startswith("observation.")]
-    batch = pre({**{k: torch.stack([f[k] for f in frames]) for k in keys}, "task": [f["task"] for f in frames]})
-    with torch.inference_mode():
-        return post(policy.predict_action_chunk(batch))[:, :horizon, ARM].numpy()
+    observations, predict = open_loop_predictor(checkpoint, ds, frames)
+    return predict(observations)[:, :horizon, ARM].numpy()
 
 
 def held_state(frames: list[dict], horizon: int) -> np.ndarray:
@@ -119,7 +108,7 @@ def main() -> None:
         repo_id = f"local/{Path(root).name}"
         fps = LeRobotDatasetMetadata(repo_id, root=root).fps
         ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(args.horizon)]})
-        frames = frames_of(ds, args.frames)
+        frames = sample_frames(ds, args.frames)
         groups = {"all frames": np.ones(len(frames), bool), "placing": placing(args.task, ds, frames)}
         predictions = {"hold the state": held_state(frames, args.horizon)}
         for ckpt_label, path in (item.split("=", 1) for item in args.checkpoint):

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import OBS_ENV_STATE
-from measure import load_checkpoint
+from measure import open_loop_predictor, sample_frames
 
 HERE = Path(__file__).parent
 SHIFT = 0.01  # m
@@ -36,17 +36,12 @@ def object_dims(names: list[str]) -> dict[str, list[int]]:
     return objects
 
 
-def sensitivity(checkpoint: str, ds: LeRobotDataset, frames: list[dict], overrides: dict) -> dict[str, float]:
+def sensitivity(checkpoint: str, ds: LeRobotDataset, frames: list[dict]) -> dict[str, float]:
     """Mean |change| of the predicted arm-joint chunk (mrad) per 1 cm shift of each object."""
-    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **overrides}, ds_meta=ds.meta)
-    policy.eval()
-    keys = [k for k in frames[0] if k.startswith("observation.")]
-    raw = {k: torch.stack([f[k] for f in frames]) for k in keys}
+    raw, predict = open_loop_predictor(checkpoint, ds, frames)
 
     def chunk(env_state: torch.Tensor) -> torch.Tensor:
-        batch = pre({**raw, OBS_ENV_STATE: env_state, "task": [f["task"] for f in frames]})
-        with torch.inference_mode():
-            return post(policy.predict_action_chunk(batch))[..., ARM]  # (B, chunk, 7) rad
+        return predict({**raw, OBS_ENV_STATE: env_state})[..., ARM]  # (B, chunk, 7) rad
 
     base = chunk(raw[OBS_ENV_STATE])
     result = {}
@@ -72,14 +67,9 @@ def main() -> None:
     ds = LeRobotDataset(f"local/{root.name}", root=root)
     if OBS_ENV_STATE not in ds.features:
         raise SystemExit(f"{root} has no {OBS_ENV_STATE}: this probe shifts object positions in it")
-    picks = np.random.default_rng(0).choice(len(ds), size=min(args.frames, len(ds)), replace=False)
-    frames = [ds[int(i)] for i in picks]
+    frames = sample_frames(ds, args.frames)
     checkpoints = dict(item.split("=", 1) for item in args.checkpoint)
-    # QIL's `prior` latent needs no action history, so the probe sees one observation's effect alone.
-    results = {
-        label: sensitivity(path, ds, frames, {"latent_source": "prior"} if label.startswith("qil") else {})
-        for label, path in checkpoints.items()
-    }
+    results = {label: sensitivity(path, ds, frames) for label, path in checkpoints.items()}
     out = HERE / "results" / f"input_sensitivity_{args.name}"
     payload = {"dataset": str(root), "frames": len(frames), "shift_m": SHIFT, "checkpoints": checkpoints}
     out.with_suffix(".json").write_text(json.dumps({**payload, "mrad_per_cm": results}, indent=1))

@@ -132,6 +132,35 @@ def load_checkpoint(checkpoint: Path | str, overrides: dict | None = None, **mak
     return policy, pre, post
 
 
+def sample_frames(ds, n: int) -> list[dict]:
+    """`n` frames of a LeRobotDataset drawn without replacement (seed 0), for the open-loop probes."""
+    import numpy as np
+
+    picks = np.random.default_rng(0).choice(len(ds), size=min(n, len(ds)), replace=False)
+    return [ds[int(i)] for i in picks]
+
+
+def open_loop_predictor(checkpoint: Path | str, ds, frames: list[dict]):
+    """(observations, predict): the frames' observations stacked into a raw batch, and a function from such a
+    batch to the checkpoint's unnormalized (N, chunk, A) chunks through LeRobot's processors. QIL predicts
+    with its `prior` latent (it needs no action history, so a probe sees one observation's effect alone)."""
+    import torch
+
+    is_qil = json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil"
+    overrides = {"device": "cpu", **({"latent_source": "prior"} if is_qil else {})}
+    policy, pre, post = load_checkpoint(checkpoint, overrides, ds_meta=ds.meta)
+    policy.eval()
+    keys = [k for k in frames[0] if k.startswith("observation.")]
+    observations = {k: torch.stack([f[k] for f in frames]) for k in keys}
+    tasks = [f["task"] for f in frames]
+
+    def predict(batch: dict) -> "torch.Tensor":
+        with torch.inference_mode():
+            return post(policy.predict_action_chunk(pre({**batch, "task": tasks})))
+
+    return observations, predict
+
+
 def select_action_latency(
     runs: dict[str, tuple[Path, dict]], dataset_root: Path, repo_id: str, chunks: int = 50
 ) -> dict:
