@@ -29,6 +29,9 @@ class Profile:
     env_args: tuple[str, ...] = field(default_factory=tuple)
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
+    # (profile, step): train on the demos plus recovery_demos.py's episodes, driven by that profile's QIL
+    # seed-1 checkpoint at that step (HG-DAgger's first iteration)
+    recovery_from: tuple[str, int] | None = None
 
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
@@ -103,6 +106,17 @@ PROFILES = {
     # Its QIL run with a second training seed: do `prior` and `recent_actions` really differ there?
     "cpu-100demos-ring-seed2": replace(
         _CPU_100, name="cpu-100demos-ring-seed2", tasks=("RingInsertion-v0",), train_seeds=(2,)
+    ),
+    # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
+    "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
+    # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over
+    # near the peg, and its recoveries join the 30 demos (benchmarks/recovery_demos.py); 4000 steps, ensembled.
+    "cpu-4k-ring-recovery": replace(
+        _CPU,
+        name="cpu-4k-ring-recovery",
+        tasks=("RingInsertion-v0",),
+        steps=4000,
+        recovery_from=("cpu", 4000),
     ),
     "cpu-pixels": Profile(
         name="cpu-pixels",

@@ -77,7 +77,7 @@ def nosed_task(nose: float) -> str:
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
     path, entry, best, info, state, action = [], None, None, {}, {}, None
-    for action, info, state in steps(policy, pre, post, env, seed):
+    for action, info, state, _ in steps(policy, pre, post, env, seed):
         offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
         above = 1000 * float(state["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP)
         if not (info["subtasks"]["ring_picked"] and action[7] < CLOSED):

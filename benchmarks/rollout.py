@@ -13,8 +13,9 @@ from measure import load_checkpoint
 from tqdm import tqdm
 
 
-def steps(policy, pre, post, env, seed: int) -> Iterator[tuple[np.ndarray, dict, dict]]:
-    """Roll out one episode from `env.reset(seed=seed)`; yields (action, info, privileged state) per step."""
+def steps(policy, pre, post, env, seed: int) -> Iterator[tuple[np.ndarray, dict, dict, dict]]:
+    """Roll out one episode from `env.reset(seed=seed)`; yields (action, info, privileged state, the
+    observation it led to) per step."""
     obs, _ = env.reset(seed=seed)
     policy.reset()
     done = False
@@ -25,7 +26,7 @@ def steps(policy, pre, post, env, seed: int) -> Iterator[tuple[np.ndarray, dict,
             action = post(policy.select_action(pre(batch)))[0].numpy()
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
-        yield action, info, env.unwrapped.privileged_state()
+        yield action, info, env.unwrapped.privileged_state(), obs
 
 
 def roll_out_sets(

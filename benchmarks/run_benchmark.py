@@ -38,6 +38,25 @@ def record_demos(profile: Profile, task: str) -> Path:
     return root
 
 
+def training_data(profile: Profile, task: str) -> Path:
+    """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them."""
+    demos = record_demos(profile, task)
+    if profile.recovery_from is None:
+        return demos
+    source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]
+    out = demos.with_name(demos.name + "_recovery")
+    if not out.exists():
+        checkpoint = run_path(source, task, "qil", 1) / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
+        if not checkpoint.is_dir():
+            sys.exit(f"profile {profile.name!r} needs {checkpoint}: run `--profile {source.name}` first")
+        drive = {**source.eval_overrides, "latent_source": "prior"}
+        cmd = [sys.executable, str(HERE / "recovery_demos.py"), "--checkpoint", str(checkpoint.relative_to(HERE))]
+        cmd += ["--demos", str(demos), "--out", str(out), "--demo-seeds", str(profile.n_demos), "--name", profile.name]
+        cmd += [f"--set={k}={json.dumps(v)}" for k, v in drive.items()]
+        subprocess.run(cmd, check=True, env=ENV, cwd=HERE)
+    return out
+
+
 def env_args(profile: Profile, task: str) -> list[str]:
     args = ["--env.type=panda", f"--env.task={task}", f"--env.obs_type={profile.obs_type}"]
     if profile.image_size:
@@ -151,7 +170,7 @@ def main() -> None:
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing = [], []
     for task in args.tasks or profile.tasks:
-        data = None if args.report_only else record_demos(profile, task)
+        data = None if args.report_only else training_data(profile, task)
         for policy in args.policies:
             for seed in profile.train_seeds:
                 done = run_one(profile, task, policy, seed, data) if data else finished(profile, task, policy, seed)

@@ -40,7 +40,7 @@ ON_TOP_Z = 2 * BASE_HALF + PICK_HALF - 0.01  # red cube centre within 1 cm of re
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
     release_offset, info, state = None, {}, {}
-    for action, info, state in steps(policy, pre, post, env, seed):
+    for action, info, state, _ in steps(policy, pre, post, env, seed):
         lifted = state["pick_pos"][2] > LIFTED_Z
         if release_offset is None and info["subtasks"]["cube_grasped"] and action[7] > 0.5 and lifted:
             release_offset = 100 * float(np.linalg.norm(state["pick_pos"][:2] - state["base_pos"][:2]))

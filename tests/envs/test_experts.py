@@ -6,6 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from lerobot_env_panda.experts import make_expert
+from lerobot_env_panda.experts.base import WaypointExpert
+from lerobot_env_panda.experts.ring_insertion import ring_insertion_phases
 from lerobot_env_panda.kinematics import ArmIK, down_rotation
 from lerobot_env_panda.panda_env import HOME_QPOS
 
@@ -94,3 +96,25 @@ def test_ik_reaches_a_pose_and_respects_limits(make_env):
     np.testing.assert_allclose(pos, target, atol=1e-3)
     np.testing.assert_allclose(rot, down_rotation(0.4), atol=1e-2)
     assert np.all(q >= ik.limits[:, 0]) and np.all(q <= ik.limits[:, 1])
+
+
+def test_an_expert_takes_over_a_held_ring_part_way(make_env):
+    """A new expert built mid-episode with the gripper command in force keeps the ring pinched and
+    finishes the task from there (a pinched ring's opening reads "open", which must not be obeyed)."""
+    env = make_env("RingInsertion-v0")
+    obs, _ = env.reset(seed=0)
+    expert = make_expert(env)
+    while expert.phase != "lower":
+        obs, *_ = env.step(expert(obs))
+    assert env.agent_pos()[7] > 0.5, "the pinched ring holds the fingers more than half open"
+    phases = ring_insertion_phases()
+    rest = phases[[p.name for p in phases].index("lower") :]
+    expert = WaypointExpert(env, rest, gripper=0.0)
+    for step in range(80):
+        action = expert(obs)
+        if step < sum(p.steps for p in rest[:-3]):
+            assert action[7] < 0.5, f"step {step}: the gripper opens before the release phase"
+        obs, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert info["is_success"], info["subtasks"]

@@ -65,17 +65,19 @@ class WaypointExpert:
     """Callable ``expert(obs) -> action`` that plays a list of phases on one env.
 
     Build it right after ``env.reset``; it reads the env's privileged state, not ``obs``.
-    After the last phase it keeps sending the final action.
+    After the last phase it keeps sending the final action. To take over an episode part way (from
+    a policy, say), pass the gripper command in force: the opening it would otherwise be read from
+    says "open" while the fingers pinch a wide object.
     """
 
-    def __init__(self, env: PandaEnv, phases: list[Phase]) -> None:
+    def __init__(self, env: PandaEnv, phases: list[Phase], gripper: float | None = None) -> None:
         self.env = env
         self.phases = phases
         self.ik = ArmIK(env.model, rest_qpos=HOME_QPOS)
         self.q = env.agent_pos()[:7].astype(float)
         pos, rot = self.ik.site_pose(self.q)
         self.pose = Pose(pos, float(np.arctan2(rot[1, 0], rot[0, 0])))
-        self.gripper = float(env.agent_pos()[7] > 0.5)
+        self.gripper = float(env.agent_pos()[7] > 0.5) if gripper is None else gripper
         self._index = -1
         self._step = 0
         self._start = self.pose
