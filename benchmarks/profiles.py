@@ -118,6 +118,10 @@ PROFILES = {
         steps=4000,
         recovery_from=("cpu", 4000),
     ),
+    # The same recovery data for the `cpu` profile's full 12000 steps (the 4000-step run grasped less often).
+    "cpu-ring-recovery": replace(
+        _CPU, name="cpu-ring-recovery", tasks=("RingInsertion-v0",), recovery_from=("cpu", 4000)
+    ),
     "cpu-pixels": Profile(
         name="cpu-pixels",
         tasks=("StackCubes-v0",),

@@ -73,8 +73,12 @@ def _mean_of(dicts: list[dict], key: str) -> float | None:
 
 def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> str:
     executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
+    data = f"{profile.n_demos} demos"
+    if profile.recovery_from:
+        source, step = profile.recovery_from
+        data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps)"
     lines = [
-        f"### Profile `{profile.name}`: {profile.obs_type} observations, {profile.n_demos} demos, "
+        f"### Profile `{profile.name}`: {profile.obs_type} observations, {data}, "
         f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",
         "",
         f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}. "
