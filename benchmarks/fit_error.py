@@ -24,7 +24,6 @@ recorded once with `lerobot-panda-record` under `benchmarks/runs/heldout/`.
 
 import argparse
 import json
-import subprocess
 from pathlib import Path
 
 import gymnasium as gym
@@ -33,7 +32,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
-from measure import BIN, ENV, open_loop_predictor, sample_frames
+from measure import open_loop_predictor, record_expert_demos, sample_frames
 
 HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
@@ -44,11 +43,7 @@ PLACING = {"RingInsertion-v0": ("red_ring", "red_stand"), "StackCubes-v0": ("red
 
 def heldout_demos(task: str, episodes: int, seed: int) -> Path:
     root = HERE / "runs" / "heldout" / f"{task.lower().replace('-', '_')}_seed{seed}_n{episodes}"
-    if not root.exists():
-        cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
-        cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", "state"]
-        subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
-    return root
+    return root if root.exists() else record_expert_demos(root, task, episodes, seed, "state")
 
 
 def placing(task: str, ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
@@ -87,6 +82,19 @@ def grip_errors_mm(predicted: np.ndarray, frames: list[dict], ik: ArmIK) -> np.n
     return errors
 
 
+def error_stats(errors: np.ndarray) -> dict[str, float]:
+    """Median and p90 (mm) of the 3-d and horizontal offsets in `errors` (..., 3), padded (NaN) steps left out."""
+    offsets = errors.reshape(-1, 3)
+    offsets = offsets[~np.isnan(offsets).any(axis=1)]
+    e, horizontal = np.linalg.norm(offsets, axis=1), np.linalg.norm(offsets[:, :2], axis=1)
+    return {
+        "median_mm": float(np.median(e)),
+        "p90_mm": float(np.percentile(e, 90)),
+        "horizontal_median_mm": float(np.median(horizontal)),
+        "horizontal_p90_mm": float(np.percentile(horizontal, 90)),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--name", required=True, help="suffix of the results files")
@@ -117,21 +125,8 @@ def main() -> None:
             errors = grip_errors_mm(predicted, frames, ik)
             for group, mask in groups.items():
                 if mask.any():
-                    offsets = errors[mask].reshape(-1, 3)
-                    offsets = offsets[~np.isnan(offsets).any(axis=1)]
-                    e, horizontal = np.linalg.norm(offsets, axis=1), np.linalg.norm(offsets[:, :2], axis=1)
-                    rows.append(
-                        {
-                            "dataset": data_label,
-                            "checkpoint": ckpt_label,
-                            "frames": group,
-                            "n": int(mask.sum()),
-                            "median_mm": float(np.median(e)),
-                            "p90_mm": float(np.percentile(e, 90)),
-                            "horizontal_median_mm": float(np.median(horizontal)),
-                            "horizontal_p90_mm": float(np.percentile(horizontal, 90)),
-                        }
-                    )
+                    labels = {"dataset": data_label, "checkpoint": ckpt_label, "frames": group, "n": int(mask.sum())}
+                    rows.append(labels | error_stats(errors[mask]))
     env.close()
     out = HERE / "results" / f"fit_error_{args.name}"
     payload = {

@@ -26,6 +26,19 @@ ENV = {
 ENV.setdefault("OMP_NUM_THREADS", "1")
 
 
+def record_expert_demos(
+    root: Path, task: str, episodes: int, seed: int, obs_type: str, image_size: tuple[int, int] | None = None
+) -> Path:
+    """Record (or resume to) `episodes` expert demos of `task` from `seed` into `root` with
+    `lerobot-panda-record`; returns `root`."""
+    cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
+    cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", obs_type]
+    if image_size:
+        cmd += ["--height", str(image_size[0]), "--width", str(image_size[1])]
+    subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
+    return root
+
+
 def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None, append: bool = False) -> dict:
     """Run `cmd`, tee its output to `log_path` (after what it holds if `append`), and sample the RSS of its
     process tree every 0.2 s."""

@@ -28,10 +28,10 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.import_utils import register_third_party_plugins
 
 register_third_party_plugins()
-from lerobot_env_panda.experts.base import WaypointExpert  # noqa: E402
+from lerobot_env_panda.experts.base import WaypointExpert, phases_from  # noqa: E402
 from lerobot_env_panda.experts.ring_insertion import ring_insertion_phases  # noqa: E402
 from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
-from lerobot_env_panda.record import ROBOT_TYPE, dataset_features, to_frame  # noqa: E402
+from lerobot_env_panda.record import ROBOT_TYPE, dataset_features, play  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT  # noqa: E402
 from rollout import roll_out_sets, steps  # noqa: E402
 
@@ -40,12 +40,6 @@ TASK = "RingInsertion-v0"
 CLOSED = 0.5  # gripper command below this closes the fingers
 NEAR_AXIS = 0.03  # hand over only a ring within this horizontal distance (m) of the peg's axis
 RECOVERY_STEPS = 80  # the expert's phases from `lower` take 54 control steps
-
-
-def recovery_phases() -> list:
-    """The expert's own phases from `lower` on: they plan from where the ring sits when each begins."""
-    phases = ring_insertion_phases()
-    return phases[[p.name for p in phases].index("lower") :]
 
 
 def handover_episode(policy, pre, post, env, seed: int, height: float) -> dict:
@@ -61,17 +55,12 @@ def handover_episode(policy, pre, post, env, seed: int, height: float) -> dict:
             return {"seed": seed, "outcome": "policy inserted first", "frames": []}
     else:
         return {"seed": seed, "outcome": "never near the peg", "frames": []}
-    sim = env.unwrapped
-    expert = WaypointExpert(sim, recovery_phases(), gripper=float(action[7]))
-    frames, start = [], {"offset_mm": 1000 * offset, "above_mm": 1000 * float(above)}
-    for _ in range(RECOVERY_STEPS):
-        action = expert(obs)
-        frames.append(to_frame(obs, action, sim.task_description))
-        obs, _, terminated, _, info = sim.step(action)
-        if terminated:
-            break
-    outcome = "recovered" if info["is_success"] else "expert failed"
-    return {"seed": seed, "outcome": outcome, "frames": frames if info["is_success"] else [], **start}
+    # The expert's own phases from `lower` plan from where the ring sits in the fingers when each begins.
+    expert = WaypointExpert(env.unwrapped, phases_from(ring_insertion_phases(), "lower"), gripper=float(action[7]))
+    frames, success = play(env.unwrapped, expert, obs, RECOVERY_STEPS)
+    outcome = "recovered" if success else "expert failed"
+    start = {"offset_mm": 1000 * offset, "above_mm": 1000 * float(above)}
+    return {"seed": seed, "outcome": outcome, "frames": frames if success else [], **start}
 
 
 def write_episodes(root: Path, episodes: list[dict]) -> None:

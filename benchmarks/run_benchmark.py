@@ -18,7 +18,7 @@ from functools import partial
 from pathlib import Path
 
 import psutil
-from measure import BIN, ENV, last_checkpoint, lerobot_eval, lerobot_train, select_action_latency
+from measure import ENV, last_checkpoint, lerobot_eval, lerobot_train, record_expert_demos, select_action_latency
 from profiles import PROFILES, Profile
 from report import write_report
 
@@ -29,13 +29,7 @@ POLICIES = ("act", "qil")
 def record_demos(profile: Profile, task: str) -> Path:
     """The profile's demos of `task` (recorded once, under `runs/<profile>/data/`): the dataset root."""
     root = HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_")
-    cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(profile.n_demos)]
-    cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", profile.obs_type]
-    cmd += ["--seed", str(profile.demo_seed)]
-    if profile.image_size:
-        cmd += ["--height", str(profile.image_size[0]), "--width", str(profile.image_size[1])]
-    subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
-    return root
+    return record_expert_demos(root, task, profile.n_demos, profile.demo_seed, profile.obs_type, profile.image_size)
 
 
 def training_data(profile: Profile, task: str) -> Path:

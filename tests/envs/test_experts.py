@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from lerobot_env_panda.experts import make_expert
-from lerobot_env_panda.experts.base import WaypointExpert
+from lerobot_env_panda.experts.base import WaypointExpert, phases_from
 from lerobot_env_panda.experts.ring_insertion import ring_insertion_phases
 from lerobot_env_panda.kinematics import ArmIK, down_rotation
 from lerobot_env_panda.panda_env import HOME_QPOS
@@ -107,8 +107,7 @@ def test_an_expert_takes_over_a_held_ring_part_way(make_env):
     while expert.phase != "lower":
         obs, *_ = env.step(expert(obs))
     assert env.agent_pos()[7] > 0.5, "the pinched ring holds the fingers more than half open"
-    phases = ring_insertion_phases()
-    rest = phases[[p.name for p in phases].index("lower") :]
+    rest = phases_from(ring_insertion_phases(), "lower")
     expert = WaypointExpert(env, rest, gripper=0.0)
     for step in range(80):
         action = expert(obs)

@@ -30,6 +30,7 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -93,18 +94,22 @@ def to_frame(obs: dict[str, Any], action: np.ndarray, instruction: str) -> dict[
     return frame
 
 
-def rollout(env: PandaEnv, seed: int, max_steps: int) -> tuple[list[dict[str, Any]], bool]:
-    """One expert episode: its frames and whether it succeeded within ``max_steps``."""
-    obs, info = env.reset(seed=seed)
-    expert = make_expert(env)
-    frames = []
+def play(env: PandaEnv, expert: Callable, obs: dict[str, Any], max_steps: int) -> tuple[list[dict[str, Any]], bool]:
+    """Let ``expert`` drive from ``obs`` until success or ``max_steps``: its frames and whether it succeeded."""
+    frames, success = [], False
     for _ in range(max_steps):
         action = expert(obs)
         frames.append(to_frame(obs, action, env.task_description))
-        obs, _, terminated, _, info = env.step(action)
-        if terminated:
+        obs, _, success, _, _ = env.step(action)
+        if success:
             break
-    return frames, bool(info["is_success"])
+    return frames, bool(success)
+
+
+def rollout(env: PandaEnv, seed: int, max_steps: int) -> tuple[list[dict[str, Any]], bool]:
+    """One expert episode: its frames and whether it succeeded within ``max_steps``."""
+    obs, _ = env.reset(seed=seed)
+    return play(env, make_expert(env), obs, max_steps)
 
 
 class StopFlag:

@@ -52,6 +52,14 @@ def hold(state: dict[str, np.ndarray], start: Pose) -> Pose:
     return start
 
 
+def phases_from(phases: list[Phase], name: str) -> list[Phase]:
+    """The phases from the one called ``name`` on: what an expert taking over part way plays."""
+    names = [phase.name for phase in phases]
+    if name not in names:
+        raise ValueError(f"no phase {name!r}; the phases are {names}")
+    return phases[names.index(name) :]
+
+
 def nearest_yaw(yaw: float, reference: float, period: float) -> float:
     """The angle equal to ``yaw`` modulo ``period`` that is closest to ``reference``."""
     return float(reference + (yaw - reference + period / 2) % period - period / 2)
