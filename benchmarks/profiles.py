@@ -29,9 +29,11 @@ class Profile:
     env_args: tuple[str, ...] = field(default_factory=tuple)
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
-    # (profile, step): train on the demos plus recovery_demos.py's episodes, driven by that profile's QIL
-    # seed-1 checkpoint at that step (HG-DAgger's first iteration)
+    # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
+    # its QIL seed-1 checkpoint at that step (one HG-DAgger iteration; a recovery profile as the source
+    # makes a second one)
     recovery_from: tuple[str, int] | None = None
+    recovery_args: tuple[str, ...] = ()  # extra recovery_demos.py arguments (handovers, new layouts)
 
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
@@ -121,6 +123,16 @@ PROFILES = {
     # The same recovery data for the `cpu` profile's full 12000 steps (the 4000-step run grasped less often).
     "cpu-ring-recovery": replace(
         _CPU, name="cpu-ring-recovery", tasks=("RingInsertion-v0",), recovery_from=("cpu", 4000)
+    ),
+    # A second HG-DAgger iteration: that run's 12000-step checkpoint drives, on the demo layouts and on 60
+    # new ones (seeds 1000-1059), with the expert also taking over at the grasp (a quarter of the unseen
+    # rings were not picked); trained on all of it for the `cpu` profile's 12000 steps.
+    "cpu-ring-dagger2": replace(
+        _CPU,
+        name="cpu-ring-dagger2",
+        tasks=("RingInsertion-v0",),
+        recovery_from=("cpu-ring-recovery", 12000),
+        recovery_args=("--grasp", "--new-layouts", "1000", "60"),
     ),
     "cpu-pixels": Profile(
         name="cpu-pixels",

@@ -11,6 +11,7 @@ import statistics
 from pathlib import Path
 
 import matplotlib
+from profiles import PROFILES
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -76,7 +77,9 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
     data = f"{profile.n_demos} demos"
     if profile.recovery_from:
         source, step = profile.recovery_from
-        data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps)"
+        data = f"`{source}`'s training data" if PROFILES[source].recovery_from else data
+        data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps"
+        data += f", `{' '.join(profile.recovery_args)}`)" if profile.recovery_args else ")"
     lines = [
         f"### Profile `{profile.name}`: {profile.obs_type} observations, {data}, "
         f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",

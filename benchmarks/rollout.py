@@ -2,7 +2,7 @@
 as `examples/5_control_loop.py`), yielding the simulator state after every step so a failure analysis
 can watch what the policy did, not only whether it succeeded."""
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -33,7 +33,7 @@ def roll_out_sets(
     checkpoint: str,
     task: str,
     episode: Callable[..., dict],
-    seed_sets: dict[str, range],
+    seed_sets: dict[str, Sequence[int]],
     overrides: dict | None = None,
     env_task: str | None = None,
 ) -> dict[str, list[dict]]:

@@ -26,27 +26,33 @@ HERE = Path(__file__).resolve().parent
 POLICIES = ("act", "qil")
 
 
+def data_root(profile: Profile, task: str) -> Path:
+    """Where the profile's demos of `task` live (its other datasets sit beside them)."""
+    return HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_")
+
+
 def record_demos(profile: Profile, task: str) -> Path:
-    """The profile's demos of `task` (recorded once, under `runs/<profile>/data/`): the dataset root."""
-    root = HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_")
+    """The profile's demos of `task` (recorded once): the dataset root."""
+    root = data_root(profile, task)
     return record_expert_demos(root, task, profile.n_demos, profile.demo_seed, profile.obs_type, profile.image_size)
 
 
 def training_data(profile: Profile, task: str) -> Path:
-    """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them."""
-    demos = record_demos(profile, task)
+    """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
+    (on top of the source profile's own training data, so recovery profiles chain DAgger iterations)."""
     if profile.recovery_from is None:
-        return demos
+        return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]
-    out = demos.with_name(demos.name + "_recovery")
+    base = training_data(source, task) if source.recovery_from else record_demos(profile, task)
+    out = data_root(profile, task).with_name(data_root(profile, task).name + "_recovery")
     if not out.exists():
         checkpoint = run_path(source, task, "qil", 1) / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
         if not checkpoint.is_dir():
             sys.exit(f"profile {profile.name!r} needs {checkpoint}: run `--profile {source.name}` first")
         drive = {**source.eval_overrides, "latent_source": "prior"}
         cmd = [sys.executable, str(HERE / "recovery_demos.py"), "--checkpoint", str(checkpoint.relative_to(HERE))]
-        cmd += ["--demos", str(demos), "--out", str(out), "--demo-seeds", str(profile.n_demos), "--name", profile.name]
-        cmd += [f"--set={k}={json.dumps(v)}" for k, v in drive.items()]
+        cmd += ["--demos", str(base), "--out", str(out), "--demo-seeds", str(profile.n_demos), "--name", profile.name]
+        cmd += [*profile.recovery_args, *(f"--set={k}={json.dumps(v)}" for k, v in drive.items())]
         subprocess.run(cmd, check=True, env=ENV, cwd=HERE)
     return out
 
