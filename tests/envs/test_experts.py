@@ -6,10 +6,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from lerobot_env_panda.experts import make_expert
-from lerobot_env_panda.experts.base import WaypointExpert, phases_from
+from lerobot_env_panda.experts.base import Phase, Pose, WaypointExpert, phases_from
 from lerobot_env_panda.experts.ring_insertion import ring_insertion_phases
 from lerobot_env_panda.kinematics import ArmIK, down_rotation
 from lerobot_env_panda.panda_env import HOME_QPOS
+from lerobot_env_panda.scene import GRIP_SITE
 
 from tests.envs.helpers import TASK_IDS
 
@@ -114,6 +115,28 @@ def test_an_expert_takes_over_a_held_ring_part_way(make_env):
         if step < sum(p.steps for p in rest[:-3]):
             assert action[7] < 0.5, f"step {step}: the gripper opens before the release phase"
         obs, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert info["is_success"], info["subtasks"]
+
+
+def test_an_expert_takes_over_an_open_hand_off_the_ring(make_env):
+    """The handover at the grasp (benchmarks/recovery_demos.py): from a hand coming down 3.6 cm off the
+    ring with its fingers turned 15 degrees off the ring's faces, the phases from `descend` re-aim at the
+    ring where it is and finish the task."""
+    env = make_env("RingInsertion-v0")
+    obs, _ = env.reset(seed=1)
+    ring = env.privileged_state()["ring_pos"]
+    expert = make_expert(env)
+    yaw = expert.pose.yaw + np.pi / 12
+    off = Phase("off", 30, lambda state, start: Pose(np.array([ring[0] + 0.03, ring[1] - 0.02, 0.08]), yaw), 1.0)
+    wrong = WaypointExpert(env, [off])
+    for _ in range(30):
+        obs, *_ = env.step(wrong(obs))
+    assert np.linalg.norm(env.data.site(GRIP_SITE).xpos[:2] - ring[:2]) > 0.03, "the hand is off the ring"
+    expert = WaypointExpert(env, phases_from(ring_insertion_phases(), "descend"), gripper=1.0)
+    for _ in range(150):
+        obs, _, terminated, _, info = env.step(expert(obs))
         if terminated:
             break
     assert info["is_success"], info["subtasks"]
