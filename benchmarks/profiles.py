@@ -109,6 +109,8 @@ PROFILES = {
     "cpu-100demos-ring-seed2": replace(
         _CPU_100, name="cpu-100demos-ring-seed2", tasks=("RingInsertion-v0",), train_seeds=(2,)
     ),
+    # The `cpu` profile's StackCubes runs (QIL 18 points above ACT) with a second training seed, for the spread.
+    "cpu-seed2": replace(_CPU, name="cpu-seed2", tasks=("StackCubes-v0",), train_seeds=(2,)),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over
