@@ -4,7 +4,9 @@ Rolls the checkpoint out in the loop of `rollout.py` and classifies every episod
 
 - `inserted`: success;
 - `not picked`: the red ring was never lifted in the fingers;
-- `held at time-out`: the gripper was still commanded closed when the episode ended;
+- `held at time-out`: the gripper was still commanded closed when the episode ended (`held_around_peg`
+  counts those that end with the ring's bottom over 1 mm down the peg: in its mouth, neither pushed on
+  nor let go);
 - `stuck on the peg`: let go with the ring's centre over the peg (within the ring's inner radius of
   its axis) but not slid down it: it rests on the peg's top or is jammed on it;
 - `dropped off the peg`: let go elsewhere.
@@ -54,6 +56,7 @@ TASK = "RingInsertion-v0"
 OUTCOMES = ("inserted", "not picked", "held at time-out", "stuck on the peg", "dropped off the peg")
 CLEARANCE_MM = 1000 * (RING_INNER - PEG_RADIUS)
 CLOSED = 0.5  # gripper command below this closes the fingers
+IN_MOUTH_MM = -1.0  # a held ring's bottom this far below the peg top (mm) is around the peg, not on its top
 
 
 def nosed_task(nose: float) -> str:
@@ -115,6 +118,7 @@ def summary(episodes: list[dict]) -> dict:
     counts = collections.Counter(e["outcome"] for e in episodes)
     entry = [e["entry_offset_mm"] for e in episodes if e["entry_offset_mm"] is not None]
     best = [e["best_offset_mm"] for e in episodes if e["best_offset_mm"] is not None]
+    ends = [e["held_path"][-1] for e in episodes if e["outcome"] == "held at time-out" and e["held_path"]]
     return {
         "episodes": len(episodes),
         "outcomes": {o: counts[o] for o in OUTCOMES},
@@ -123,6 +127,7 @@ def summary(episodes: list[dict]) -> dict:
         "lowered_onto_peg": len(entry),
         "best_offset_mm_median": _stat(best, 50),
         "best_offset_mm_p90": _stat(best, 90),
+        "held_around_peg": sum(o < 1000 * RING_INNER and a < IN_MOUTH_MM for o, a in ends),
     }
 
 
@@ -133,14 +138,15 @@ def _mm(value: float | None) -> str:
 def write_markdown(out: Path, title: str, summaries: dict) -> str:
     lines = [title, "", f"Clearance between ring and peg: {CLEARANCE_MM:.1f} mm.", ""]
     lines.append(
-        "| layouts | episodes | " + " | ".join(OUTCOMES) + " | lowered onto the peg (entry offset <= clearance)"
-        " | entry offset mm median | best aim mm median / p90 |"
+        "| layouts | episodes | " + " | ".join(OUTCOMES) + " | held, ring around the peg"
+        " | lowered onto the peg (entry offset <= clearance) | entry offset mm median | best aim mm median / p90 |"
     )
-    lines.append("|---" * (len(OUTCOMES) + 5) + "|")
+    lines.append("|---" * (len(OUTCOMES) + 6) + "|")
     for name, s in summaries.items():
         cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
         lines.append(
-            f"| {name} | {s['episodes']} | {cells} | {s['lowered_onto_peg']} ({s['entry_within_clearance']}) | "
+            f"| {name} | {s['episodes']} | {cells} | {s['held_around_peg']} | "
+            f"{s['lowered_onto_peg']} ({s['entry_within_clearance']}) | "
             f"{_mm(s['entry_offset_mm_median'])} | {_mm(s['best_offset_mm_median'])} / {_mm(s['best_offset_mm_p90'])} |"
         )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
@@ -180,25 +186,43 @@ def plot(out: Path, episodes: dict[str, list[dict]]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--checkpoint", required=True)
+    parser.add_argument("--checkpoint", help="pretrained_model directory to roll out")
+    parser.add_argument("--summarize", action="store_true", help="only re-summarize results/ring_failures_<name>.json")
     parser.add_argument("--name", required=True, help="suffix of the results files")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="policy config override")
     parser.add_argument("--demo-seeds", type=int, default=30, help="the demos used seeds 0..N-1")
     parser.add_argument("--unseen-episodes", type=int, default=50, help="unseen seeds from 100000")
     parser.add_argument("--peg-nose", type=float, default=0.0, metavar="MM", help="what-if: a bullet nose on the pegs")
     args = parser.parse_args()
+    out = HERE / "results" / f"ring_failures_{args.name}"
+    if args.summarize:
+        result = json.loads(out.with_suffix(".json").read_text())
+        return write_results(out, {**result, "summary": {n: summary(e) for n, e in result["episodes"].items()}})
+    if not args.checkpoint:
+        parser.error("--checkpoint is required unless --summarize")
     overrides = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.set)}
     sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
     task = nosed_task(args.peg_nose / 1000) if args.peg_nose else TASK
     episodes = roll_out_sets(args.checkpoint, TASK, rollout, sets, overrides, env_task=task)
     summaries = {name: summary(eps) for name, eps in episodes.items()}
-    out = HERE / "results" / f"ring_failures_{args.name}"
-    result = {"checkpoint": args.checkpoint, "task": task, "overrides": overrides, "summary": summaries}
-    result["episodes"] = episodes
-    out.with_suffix(".json").write_text(json.dumps(result, separators=(",", ":")))  # the paths make it long
-    title = f"# {task} failure modes: `{args.checkpoint}` {overrides or ''}"
-    print(write_markdown(out, title, summaries))
-    plot(out, episodes)
+    write_results(
+        out,
+        {
+            "checkpoint": args.checkpoint,
+            "task": task,
+            "overrides": overrides,
+            "summary": summaries,
+            "episodes": episodes,
+        },
+    )
+
+
+def write_results(out: Path, result: dict) -> None:
+    """`out`.json (the paths make it long, so it is compact), .md and .png."""
+    out.with_suffix(".json").write_text(json.dumps(result, separators=(",", ":")))
+    title = f"# {result['task']} failure modes: `{result['checkpoint']}` {result['overrides'] or ''}"
+    print(write_markdown(out, title, result["summary"]))
+    plot(out, result["episodes"])
 
 
 if __name__ == "__main__":
