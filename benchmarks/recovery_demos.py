@@ -75,7 +75,7 @@ def near_peg(height: float) -> Handover:
 
 
 def at_grasp() -> Handover:
-    """The open hand coming down near the ring before it is picked (120 expert steps)."""
+    """The open hand coming down near the ring before it is picked (133 expert steps)."""
 
     def ready(action: np.ndarray, info: dict, state: dict) -> bool:
         reaching = not info["subtasks"]["ring_picked"] and action[7] >= CLOSED
