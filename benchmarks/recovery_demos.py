@@ -40,7 +40,6 @@ from lerobot_env_panda.experts.base import WaypointExpert, phases_from  # noqa: 
 from lerobot_env_panda.experts.ring_insertion import GRASP_Z, ring_insertion_phases  # noqa: E402
 from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
 from lerobot_env_panda.record import ROBOT_TYPE, dataset_features, play  # noqa: E402
-from lerobot_env_panda.scene import GRIP_SITE  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT  # noqa: E402
 from rollout import roll_out_sets, steps  # noqa: E402
 
@@ -54,8 +53,8 @@ GRASP_HANDOVER_Z = GRASP_Z + 0.06  # ... once the hand is down to this height (m
 
 @dataclass(frozen=True)
 class Handover:
-    """Where the expert takes over: `ready(action, info, state)` (state: the env's privileged state plus
-    `grip_pos`) says when; the expert then plays its phases from `phase`, for at most `steps` steps."""
+    """Where the expert takes over: `ready(action, info, state)` (state: the env's privileged state) says
+    when; the expert then plays its phases from `phase`, for at most `steps` steps."""
 
     name: str
     phase: str
@@ -92,10 +91,8 @@ def offset(state: dict, to: str) -> float:
 def handover_episode(policy, pre, post, env, seed: int, handover: Handover) -> dict:
     """Let the policy drive from `env.reset(seed)` until `handover` is ready, then the expert; its frames
     if it inserts the ring."""
-    grip = env.unwrapped.data.site(GRIP_SITE)
     for step in steps(policy, pre, post, env, seed):
         action, info, state, obs = step
-        state["grip_pos"] = grip.xpos.copy()
         if handover.ready(action, info, state):
             break
         if info["is_success"]:

@@ -44,7 +44,8 @@ def training_data(profile: Profile, task: str) -> Path:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]
     base = training_data(source, task) if source.recovery_from else record_demos(profile, task)
-    out = data_root(profile, task).with_name(data_root(profile, task).name + "_recovery")
+    demos = data_root(profile, task)
+    out = demos.with_name(demos.name + "_recovery")
     if not out.exists():
         checkpoint = run_path(source, task, "qil", 1) / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
         if not checkpoint.is_dir():

@@ -51,7 +51,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS, FINGER_JOINTS, FINGER_MAX, build_model
+from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS, FINGER_JOINTS, FINGER_MAX, GRIP_SITE, build_model
 from lerobot_env_panda.tasks import TASKS, Task, make_task
 
 logger = logging.getLogger(__name__)
@@ -174,8 +174,9 @@ class PandaEnv(gym.Env):
         return np.append(self.data.qpos[self._arm_qpos], opening).astype(np.float32)
 
     def privileged_state(self) -> dict[str, np.ndarray]:
-        """Named object poses from the simulator, for scripted experts (not an observation)."""
-        return self._task.privileged_state(self.model, self.data)
+        """Named object poses from the simulator and the grip site's position (``grip_pos``), for scripted
+        experts and failure analyses (not an observation)."""
+        return {**self._task.privileged_state(self.model, self.data), "grip_pos": self.data.site(GRIP_SITE).xpos.copy()}
 
     @property
     def task_spec(self) -> Task:

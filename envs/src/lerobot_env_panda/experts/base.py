@@ -35,7 +35,7 @@ class Pose:
 
 # A path maps progress s in [0, 1] (already smoothed) to a pose, for moves that are not straight.
 Path = Callable[[float], Pose]
-# target(state, start) -> end pose or path; `state` is PandaEnv.privileged_state() plus "grip_pos".
+# target(state, start) -> end pose or path; `state` is PandaEnv.privileged_state().
 Target = Callable[[dict[str, np.ndarray], Pose], "Pose | Path"]
 
 
@@ -122,7 +122,6 @@ class WaypointExpert:
             return
         phase = self.phases[self._index]
         state = self.env.privileged_state()
-        state["grip_pos"] = self.env.data.site_xpos[self.ik.site].copy()
         self._start = self.pose
         end = phase.target(state, self.pose)
         if isinstance(end, Pose):
