@@ -34,6 +34,9 @@ class Profile:
     # makes a second one)
     recovery_from: tuple[str, int] | None = None
     recovery_args: tuple[str, ...] = ()  # extra recovery_demos.py arguments (handovers, new layouts)
+    # profiles that differ from this one only in name, tasks and training seeds: the report pools their
+    # finished runs with this profile's (mean and std over seeds), so extra seeds can be run task by task
+    seeds_from: tuple[str, ...] = ()
 
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
@@ -87,7 +90,7 @@ _QIL_KL0 = (*_QIL, "--policy.kl_weight=0")
 _QIL_KL10 = (*_QIL, "--policy.kl_weight=10")
 
 PROFILES = {
-    "cpu": _CPU,
+    "cpu": replace(_CPU, seeds_from=("cpu-seed2",)),
     "cpu-4k": _CPU_4K,
     # Ablation: the `cpu-4k` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
     "cpu-ema": replace(
@@ -109,8 +112,9 @@ PROFILES = {
     "cpu-100demos-ring-seed2": replace(
         _CPU_100, name="cpu-100demos-ring-seed2", tasks=("RingInsertion-v0",), train_seeds=(2,)
     ),
-    # The `cpu` profile's StackCubes runs (QIL 18 points above ACT) with a second training seed, for the spread.
-    "cpu-seed2": replace(_CPU, name="cpu-seed2", tasks=("StackCubes-v0",), train_seeds=(2,)),
+    # The `cpu` profile's StackCubes runs (QIL 18 points above ACT) and RingInsertion runs (QIL 4-8 below)
+    # with a second training seed, for the spread.
+    "cpu-seed2": replace(_CPU, name="cpu-seed2", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(2,)),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over

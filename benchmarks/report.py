@@ -88,9 +88,12 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
         f"Evaluated with {executed}.",
         *([f"Not run yet: {'; '.join(missing)}."] if missing else []),
         "",
-        "| task | policy | latent | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
+        "Success: mean ± std over the training seeds where a row has several, else ± the binomial standard "
+        "error over its episodes; the cost columns are means over the seeds.",
+        "",
+        "| task | policy | latent | seeds | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
         "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in table:
         subtasks = ", ".join(f"{k} {m:.0f}±{s:.0f}" for k, (m, s) in row["subtask_pct"].items())
@@ -99,7 +102,8 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
         )
         m, s = row["success_pct"]
         lines.append(
-            f"| {row['task']} | {row['policy']} | {row['mode']} | {m:.0f} ± {s:.0f} | {subtasks} "
+            f"| {row['task']} | {row['policy']} | {row['mode']} | {', '.join(map(str, row['seeds']))} "
+            f"| {m:.0f} ± {s:.0f} | {subtasks} "
             f"| {row['train_step_ms']:.0f} | {row['peak_rss_mb']:.0f} | {row['params'] / 1e6:.2f}M "
             f"| {row['checkpoint_mb']:.1f} | {row['select_action_ms_p50']:.2f} / {row['select_action_ms_p95']:.2f} "
             f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} |"

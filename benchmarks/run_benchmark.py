@@ -14,6 +14,7 @@ import platform
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -152,6 +153,24 @@ def machine() -> dict:
     }
 
 
+def pooled_seeds(profile: Profile, tasks: list[str], policies: list[str]) -> tuple[list[dict], list[str]]:
+    """The runs of `profile.seeds_from` (other training seeds of the same settings): finished, not yet."""
+    pooled, missing = [], []
+    for name in profile.seeds_from:
+        other = PROFILES[name]
+        same = dict(name=profile.name, tasks=profile.tasks, train_seeds=profile.train_seeds, seeds_from=())
+        if replace(other, **same) != replace(profile, seeds_from=()):
+            sys.exit(f"profile {name!r} differs from {profile.name!r} in more than tasks and seeds: not pooled")
+        for task in set(tasks) & set(other.tasks):
+            for policy in policies:
+                for seed in sorted(set(other.train_seeds) - set(profile.train_seeds)):
+                    if done := finished(other, task, policy, seed):
+                        pooled.append(done)
+                    else:
+                        missing.append(f"{task} {policy} seed {seed} (profile {name})")
+    return pooled, missing
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
@@ -179,6 +198,8 @@ def main() -> None:
                     results.append(done)
                 else:
                     missing.append(f"{task} {policy} seed {seed}")
+    pooled, not_pooled = pooled_seeds(profile, args.tasks or profile.tasks, args.policies)
+    results, missing = results + pooled, missing + not_pooled
     if not results:
         sys.exit(f"profile {profile.name!r} has no finished runs yet: nothing to report.")
     write_report(profile, results, machine(), HERE / "results", missing)

@@ -1,0 +1,61 @@
+"""The benchmark's report: the spread it prints and the training seeds it pools from other profiles."""
+
+import json
+import sys
+from dataclasses import replace
+from importlib import import_module
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
+
+
+def _result(seed: int, successes: int, n: int = 50) -> dict:
+    episodes = [True] * successes + [False] * (n - successes)
+    latency = {k: 1.0 for k in ("select_action_ms_p50", "select_action_ms_p95", "chunk_ms_p50", "chunk_ms_p95")}
+    return {
+        "task": "StackCubes-v0",
+        "policy": "act",
+        "seed": seed,
+        "train": {
+            "train_step_ms_median": 200.0,
+            "peak_rss_mb": 1800.0,
+            "params": 10,
+            "checkpoint_mb": 1.0,
+            "final_losses": {},
+        },
+        "eval": {"default": {"success": episodes, "max_reward": [2 if s else 1 for s in episodes]}},
+        "latency": {"default": latency},
+    }
+
+
+def test_the_spread_is_the_std_over_seeds_when_there_are_several():
+    report = import_module("report")
+    (one,) = report.aggregate([_result(1, 40)])
+    assert one["seeds"] == [1]
+    assert one["success_pct"] == pytest.approx((80.0, 100 * (0.8 * 0.2 / 50) ** 0.5))  # binomial SE
+    (two,) = report.aggregate([_result(1, 40), _result(2, 30)])
+    assert two["seeds"] == [1, 2]
+    assert two["success_pct"] == pytest.approx((70.0, 2**0.5 * 10))  # stdev of 80 and 60
+    assert two["subtask_pct"]["cube_grasped"] == pytest.approx((100.0, 0.0))
+
+
+def test_the_report_pools_other_seeds_of_the_same_settings_only(tmp_path, monkeypatch):
+    bench = import_module("run_benchmark")
+    monkeypatch.setattr(bench, "HERE", tmp_path)
+    base = bench.PROFILES["cpu"]
+    extra = replace(base, name="extra-seeds", tasks=("StackCubes-v0",), train_seeds=(2, 3), seeds_from=())
+    main = replace(base, seeds_from=("extra-seeds",))
+    monkeypatch.setitem(bench.PROFILES, "extra-seeds", extra)
+    run = bench.run_path(extra, "StackCubes-v0", "act", 2)
+    run.mkdir(parents=True)
+    (run / "result.json").write_text(json.dumps(_result(2, 30)))
+
+    pooled, missing = bench.pooled_seeds(main, ["StackCubes-v0", "BoxLid-v0"], ["act"])
+    assert [r["seed"] for r in pooled] == [2]
+    assert missing == ["StackCubes-v0 act seed 3 (profile extra-seeds)"]
+
+    monkeypatch.setitem(bench.PROFILES, "extra-seeds", replace(extra, steps=base.steps + 1))
+    with pytest.raises(SystemExit, match="differs from 'cpu'"):
+        bench.pooled_seeds(main, ["StackCubes-v0"], ["act"])
