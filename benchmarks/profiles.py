@@ -90,7 +90,7 @@ _QIL_KL0 = (*_QIL, "--policy.kl_weight=0")
 _QIL_KL10 = (*_QIL, "--policy.kl_weight=10")
 
 PROFILES = {
-    "cpu": replace(_CPU, seeds_from=("cpu-seed2",)),
+    "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
     # Ablation: the `cpu-4k` profile's StackCubes run with the EMA codebook (`make bench PROFILE=cpu-ema POLICIES=qil`).
     "cpu-ema": replace(
@@ -115,6 +115,8 @@ PROFILES = {
     # The `cpu` profile's StackCubes runs (QIL 18 points above ACT) and RingInsertion runs (QIL 4-8 below)
     # with a second training seed, for the spread.
     "cpu-seed2": replace(_CPU, name="cpu-seed2", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(2,)),
+    # A third StackCubes seed: ACT's first two differ by 20 points.
+    "cpu-seed3": replace(_CPU, name="cpu-seed3", tasks=("StackCubes-v0",), train_seeds=(3,)),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over
