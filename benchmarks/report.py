@@ -54,6 +54,7 @@ def aggregate(results: list[dict]) -> list[dict]:
                 "seeds": [r["seed"] for r, _ in items],
                 "n_episodes": len(episodes[0]),
                 "success_pct": success,
+                "success_pct_per_seed": [100 * sum(ev["success"]) / len(ev["success"]) for _, ev in items],
                 "subtask_pct": subtasks,
                 "train_step_ms": statistics.mean(t["train_step_ms_median"] for t in train),
                 "peak_rss_mb": statistics.mean(t["peak_rss_mb"] for t in train),
@@ -88,8 +89,8 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
         f"Evaluated with {executed}.",
         *([f"Not run yet: {'; '.join(missing)}."] if missing else []),
         "",
-        "Success: mean ± std over the training seeds where a row has several, else ± the binomial standard "
-        "error over its episodes; the cost columns are means over the seeds.",
+        "Success: mean ± std over the training seeds where a row has several (each seed's rate in brackets), "
+        "else ± the binomial standard error over its episodes; the cost columns are means over the seeds.",
         "",
         "| task | policy | latent | seeds | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
         "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity |",
@@ -101,9 +102,11 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
             "-" if row["codebook_usage"] is None else f"{row['codebook_usage']:.2f} / {row['codebook_perplexity']:.1f}"
         )
         m, s = row["success_pct"]
+        per_seed = row["success_pct_per_seed"]
+        seeds = f" ({', '.join(f'{v:.0f}' for v in per_seed)})" if len(per_seed) > 1 else ""
         lines.append(
             f"| {row['task']} | {row['policy']} | {row['mode']} | {', '.join(map(str, row['seeds']))} "
-            f"| {m:.0f} ± {s:.0f} | {subtasks} "
+            f"| {m:.0f} ± {s:.0f}{seeds} | {subtasks} "
             f"| {row['train_step_ms']:.0f} | {row['peak_rss_mb']:.0f} | {row['params'] / 1e6:.2f}M "
             f"| {row['checkpoint_mb']:.1f} | {row['select_action_ms_p50']:.2f} / {row['select_action_ms_p95']:.2f} "
             f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} |"

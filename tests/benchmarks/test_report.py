@@ -38,6 +38,7 @@ def test_the_spread_is_the_std_over_seeds_when_there_are_several():
     (two,) = report.aggregate([_result(1, 40), _result(2, 30)])
     assert two["seeds"] == [1, 2]
     assert two["success_pct"] == pytest.approx((70.0, 2**0.5 * 10))  # stdev of 80 and 60
+    assert two["success_pct_per_seed"] == [80.0, 60.0]
     assert two["subtask_pct"]["cube_grasped"] == pytest.approx((100.0, 0.0))
 
 
