@@ -161,7 +161,7 @@ def pooled_seeds(profile: Profile, tasks: list[str], policies: list[str]) -> tup
         same = dict(name=profile.name, tasks=profile.tasks, train_seeds=profile.train_seeds, seeds_from=())
         if replace(other, **same) != replace(profile, seeds_from=()):
             sys.exit(f"profile {name!r} differs from {profile.name!r} in more than tasks and seeds: not pooled")
-        for task in set(tasks) & set(other.tasks):
+        for task in (t for t in tasks if t in other.tasks):
             for policy in policies:
                 for seed in sorted(set(other.train_seeds) - set(profile.train_seeds)):
                     if done := finished(other, task, policy, seed):
