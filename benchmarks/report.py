@@ -23,9 +23,14 @@ SUBTASKS = {
 }
 
 
-def _rate(runs: list[dict], key) -> tuple[float, float]:
+def _per_seed(runs: list[list], key) -> list[float]:
+    """Each run's rate (in %) of a per-episode boolean (one run per training seed)."""
+    return [100 * sum(map(key, r)) / len(r) for r in runs]
+
+
+def _rate(runs: list[list], key) -> tuple[float, float]:
     """Mean and spread (in %) of a per-episode boolean over runs (one run per training seed)."""
-    per_seed = [100 * sum(map(key, r)) / len(r) for r in runs]
+    per_seed = _per_seed(runs, key)
     mean = statistics.mean(per_seed)
     if len(per_seed) > 1:
         return mean, statistics.stdev(per_seed)
@@ -54,7 +59,7 @@ def aggregate(results: list[dict]) -> list[dict]:
                 "seeds": [r["seed"] for r, _ in items],
                 "n_episodes": len(episodes[0]),
                 "success_pct": success,
-                "success_pct_per_seed": [100 * sum(ev["success"]) / len(ev["success"]) for _, ev in items],
+                "success_pct_per_seed": _per_seed(episodes, lambda e: e[0]),
                 "subtask_pct": subtasks,
                 "train_step_ms": statistics.mean(t["train_step_ms_median"] for t in train),
                 "peak_rss_mb": statistics.mean(t["peak_rss_mb"] for t in train),
