@@ -115,8 +115,9 @@ PROFILES = {
     # The `cpu` profile's StackCubes runs (QIL 18 points above ACT) and RingInsertion runs (QIL 4-8 below)
     # with a second training seed, for the spread.
     "cpu-seed2": replace(_CPU, name="cpu-seed2", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(2,)),
-    # A third StackCubes seed: ACT's first two differ by 20 points.
-    "cpu-seed3": replace(_CPU, name="cpu-seed3", tasks=("StackCubes-v0",), train_seeds=(3,)),
+    # A third StackCubes seed (ACT's first two differ by 20 points) and RingInsertion seed (QIL below ACT
+    # on the first two, 1.5-1.9 standard errors each).
+    "cpu-seed3": replace(_CPU, name="cpu-seed3", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(3,)),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over

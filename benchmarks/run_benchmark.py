@@ -153,22 +153,18 @@ def machine() -> dict:
     }
 
 
-def pooled_seeds(profile: Profile, tasks: list[str], policies: list[str]) -> tuple[list[dict], list[str]]:
-    """The runs of `profile.seeds_from` (other training seeds of the same settings): finished, not yet."""
-    pooled, missing = [], []
+def planned_runs(profile: Profile, tasks: list[str], policies: list[str]) -> list[tuple[Profile, str, str, int]]:
+    """(owner profile, task, policy, seed) of every run the report covers: the profile's own, then the other
+    training seeds of the profiles in `profile.seeds_from` (same settings, checked), in task order."""
+    runs = [(profile, t, p, s) for t in tasks for p in policies for s in profile.train_seeds]
     for name in profile.seeds_from:
         other = PROFILES[name]
         same = dict(name=profile.name, tasks=profile.tasks, train_seeds=profile.train_seeds, seeds_from=())
         if replace(other, **same) != replace(profile, seeds_from=()):
             sys.exit(f"profile {name!r} differs from {profile.name!r} in more than tasks and seeds: not pooled")
-        for task in (t for t in tasks if t in other.tasks):
-            for policy in policies:
-                for seed in sorted(set(other.train_seeds) - set(profile.train_seeds)):
-                    if done := finished(other, task, policy, seed):
-                        pooled.append(done)
-                    else:
-                        missing.append(f"{task} {policy} seed {seed} (profile {name})")
-    return pooled, missing
+        seeds = sorted(set(other.train_seeds) - set(profile.train_seeds))
+        runs += [(other, t, p, s) for t in tasks if t in other.tasks for p in policies for s in seeds]
+    return runs
 
 
 def main() -> None:
@@ -188,18 +184,17 @@ def main() -> None:
 
         if not torch.cuda.is_available():
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
-    results, missing = [], []
-    for task in args.tasks or profile.tasks:
-        data = None if args.report_only else training_data(profile, task)
-        for policy in args.policies:
-            for seed in profile.train_seeds:
-                done = run_one(profile, task, policy, seed, data) if data else finished(profile, task, policy, seed)
-                if done:
-                    results.append(done)
-                else:
-                    missing.append(f"{task} {policy} seed {seed}")
-    pooled, not_pooled = pooled_seeds(profile, args.tasks or profile.tasks, args.policies)
-    results, missing = results + pooled, missing + not_pooled
+    results, missing, data = [], [], {}
+    for owner, task, policy, seed in planned_runs(profile, args.tasks or profile.tasks, args.policies):
+        if owner is profile and not args.report_only:
+            data[task] = data.get(task) or training_data(profile, task)
+            done = run_one(profile, task, policy, seed, data[task])
+        else:
+            done = finished(owner, task, policy, seed)
+        if done:
+            results.append(done)
+        else:
+            missing.append(f"{task} {policy} seed {seed}" + ("" if owner is profile else f" (profile {owner.name})"))
     if not results:
         sys.exit(f"profile {profile.name!r} has no finished runs yet: nothing to report.")
     write_report(profile, results, machine(), HERE / "results", missing)

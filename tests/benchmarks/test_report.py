@@ -53,10 +53,15 @@ def test_the_report_pools_other_seeds_of_the_same_settings_only(tmp_path, monkey
     run.mkdir(parents=True)
     (run / "result.json").write_text(json.dumps(_result(2, 30)))
 
-    pooled, missing = bench.pooled_seeds(main, ["StackCubes-v0", "BoxLid-v0"], ["act"])
-    assert [r["seed"] for r in pooled] == [2]
-    assert missing == ["StackCubes-v0 act seed 3 (profile extra-seeds)"]
+    runs = bench.planned_runs(main, ["StackCubes-v0", "BoxLid-v0"], ["act"])
+    assert [(owner.name, task, seed) for owner, task, _, seed in runs] == [
+        ("cpu", "StackCubes-v0", 1),
+        ("cpu", "BoxLid-v0", 1),
+        ("extra-seeds", "StackCubes-v0", 2),
+        ("extra-seeds", "StackCubes-v0", 3),
+    ]
+    assert [bench.finished(*run) is not None for run in runs] == [False, False, True, False]
 
     monkeypatch.setitem(bench.PROFILES, "extra-seeds", replace(extra, steps=base.steps + 1))
     with pytest.raises(SystemExit, match="differs from 'cpu'"):
-        bench.pooled_seeds(main, ["StackCubes-v0"], ["act"])
+        bench.planned_runs(main, ["StackCubes-v0"], ["act"])
