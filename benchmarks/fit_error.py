@@ -18,6 +18,11 @@ Results in `benchmarks/results/fit_error_<name>.{json,md}`.
         --dataset train=benchmarks/runs/cpu/data/ringinsertion_v0 \
         --checkpoint qil=<pretrained_model> --checkpoint act=<pretrained_model>
 
+`--recorded-code` also decodes each QIL checkpoint with the code of the frame's recorded chunk (the
+encoder's mean, quantized) instead of the prior head's guess, and counts the distinct codes both give: with
+a latent that carries nothing about the chunk (posterior collapse) every chunk gets the same code, the
+guess is always right and the two predictions are the same.
+
 The held-out demos (`--heldout` episodes from `--heldout-seed`, past the benchmark's demo seeds 0-29) are
 recorded once with `lerobot-panda-record` under `benchmarks/runs/heldout/`.
 """
@@ -32,7 +37,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
-from measure import open_loop_predictor, record_expert_demos, sample_frames
+from measure import load_checkpoint, open_loop_predictor, record_expert_demos, sample_frames
 
 HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
@@ -63,6 +68,35 @@ def predicted_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], h
     """(N, horizon, 7) arm-joint targets the checkpoint predicts from each frame's observation (rad)."""
     observations, predict = open_loop_predictor(checkpoint, ds, frames)
     return predict(observations)[:, :horizon, ARM].numpy()
+
+
+def recorded_code_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], horizon: int):
+    """QIL decoding the code of each frame's recorded chunk instead of its prior head's guess: the best a
+    perfect prior could do. Returns the (N, horizon, 7) arm targets, and the (N,) recorded chunks' codes and
+    prior head's guesses. Needs frames with a chunk_size-long `action` and its `action_is_pad`."""
+    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu"}, ds_meta=ds.meta)
+    policy.eval()
+    keys = [k for k in frames[0] if k.startswith("observation.")] + [ACTION]
+    n = policy.config.chunk_size
+    raw = {k: torch.stack([f[k] for f in frames]) for k in keys}
+    raw[ACTION] = raw[ACTION][:, :n]
+    is_pad = torch.stack([f["action_is_pad"][:n] for f in frames])
+    with torch.inference_mode():
+        batch = pre({**raw, "task": [f["task"] for f in frames]})
+        encoder_out, encoder_pos = policy.model.encode_observation(batch, policy._images(batch))
+        recorded = policy.quantizer(policy.action_encoder(batch[ACTION], is_pad).z_c)
+        guessed = policy.model.prior_logits(encoder_out).argmax(-1)
+        latent = torch.cat([recorded.z_q, policy._style(batch, len(frames), encoded=None)], dim=-1)
+        chunk = post(policy.model.decode(encoder_out, encoder_pos, latent))
+    return chunk[:, :horizon, ARM].numpy(), recorded.indices.numpy(), guessed.numpy()
+
+
+def policy_type(checkpoint: str) -> str:
+    return json.loads((Path(checkpoint) / "config.json").read_text())["type"]
+
+
+def chunk_size(checkpoint: str) -> int:
+    return json.loads((Path(checkpoint) / "config.json").read_text())["chunk_size"]
 
 
 def held_state(frames: list[dict], horizon: int) -> np.ndarray:
@@ -105,35 +139,51 @@ def main() -> None:
     parser.add_argument("--horizon", type=int, default=5, help="first predicted steps compared")
     parser.add_argument("--heldout", type=int, default=10, help="held-out demos to record and compare on (0: none)")
     parser.add_argument("--heldout-seed", type=int, default=30)
+    parser.add_argument(
+        "--recorded-code",
+        action="store_true",
+        help="also decode each QIL checkpoint with the code of the recorded chunk (a perfect prior's guess)",
+    )
     args = parser.parse_args()
     datasets = [item.split("=", 1) for item in args.dataset]
     if args.heldout:
         datasets.append(("heldout", str(heldout_demos(args.task, args.heldout, args.heldout_seed))))
     env = gym.make(f"lerobot_env_panda/{args.task}", task=args.task, obs_type="state")
     ik = ArmIK(env.unwrapped.model, rest_qpos=np.zeros(7))
-    rows = []
+    checkpoints = [item.split("=", 1) for item in args.checkpoint]
+    rows, prior_codes = [], []
     for data_label, root in datasets:
         repo_id = f"local/{Path(root).name}"
         fps = LeRobotDatasetMetadata(repo_id, root=root).fps
-        ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(args.horizon)]})
+        steps = max(args.horizon, *(chunk_size(path) for _, path in checkpoints))
+        ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(steps)]})
         frames = sample_frames(ds, args.frames)
         groups = {"all frames": np.ones(len(frames), bool), "placing": placing(args.task, ds, frames)}
         predictions = {"hold the state": held_state(frames, args.horizon)}
-        for ckpt_label, path in (item.split("=", 1) for item in args.checkpoint):
+        codes = {}  # QIL checkpoint label -> (N,) recorded chunks' codes, (N,) its prior's guesses
+        for ckpt_label, path in checkpoints:
             predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
+            if args.recorded_code and policy_type(path) == "qil":
+                predicted, *codes[ckpt_label] = recorded_code_targets(path, ds, frames, args.horizon)
+                predictions[f"{ckpt_label}, recorded chunk's code"] = predicted
+        groups = {group: mask for group, mask in groups.items() if mask.any()}
         for ckpt_label, predicted in predictions.items():
             errors = grip_errors_mm(predicted, frames, ik)
             for group, mask in groups.items():
-                if mask.any():
-                    labels = {"dataset": data_label, "checkpoint": ckpt_label, "frames": group, "n": int(mask.sum())}
-                    rows.append(labels | error_stats(errors[mask]))
+                labels = {"dataset": data_label, "checkpoint": ckpt_label, "frames": group, "n": int(mask.sum())}
+                rows.append(labels | error_stats(errors[mask]))
+        for ckpt_label, (recorded, guessed) in codes.items():
+            for group, mask in groups.items():
+                labels = {"dataset": data_label, "checkpoint": ckpt_label, "frames": group, "n": int(mask.sum())}
+                used = {"recorded_codes": len(set(recorded[mask])), "guessed_codes": len(set(guessed[mask]))}
+                prior_codes.append(labels | used | {"prior_hit_pct": 100 * float((recorded == guessed)[mask].mean())})
     env.close()
     out = HERE / "results" / f"fit_error_{args.name}"
     payload = {
         **vars(args),
         "dataset": [f"{label}={Path(root).resolve().relative_to(HERE.parent)}" for label, root in datasets],
     }
-    out.with_suffix(".json").write_text(json.dumps({**payload, "rows": rows}, indent=1))
+    out.with_suffix(".json").write_text(json.dumps({**payload, "rows": rows, "prior_codes": prior_codes}, indent=1))
     lines = [
         f"# Open-loop grip-site error of the first {args.horizon} predicted targets (mm): {args.task}",
         "",
@@ -145,6 +195,20 @@ def main() -> None:
             for r in rows
         ),
     ]
+    if prior_codes:
+        lines += [
+            "",
+            "QIL's codes: how many distinct codes the frames' recorded chunks encode to (the encoder's means, as",
+            "at deployment) and the prior head guesses, and how often the guess is the recorded chunk's code:",
+            "",
+            "| dataset | checkpoint | frames | n | recorded chunks' codes | prior's guesses | guess = recorded % |",
+            "|---|---|---|---|---|---|---|",
+            *(
+                f"| {r['dataset']} | {r['checkpoint']} | {r['frames']} | {r['n']} | {r['recorded_codes']} | "
+                f"{r['guessed_codes']} | {r['prior_hit_pct']:.0f} |"
+                for r in prior_codes
+            ),
+        ]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -68,6 +68,9 @@ def aggregate(results: list[dict]) -> list[dict]:
                 **{k: statistics.mean(lat[k] for lat in latency) for k in latency[0] if k != "n_chunks"},
                 "codebook_usage": _mean_of(losses, "codebook_usage"),
                 "codebook_perplexity": _mean_of(losses, "codebook_perplexity"),
+                # KL of the chunk encoder's posterior from N(0, I) at the last step (QIL's kl_loss, ACT's
+                # kld_loss): near 0 means the latent carries nothing about the chunk (posterior collapse)
+                "latent_kl": _mean_of(losses, "kl_loss" if policy == "qil" else "kld_loss"),
             }
         )
     return table
@@ -98,14 +101,15 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
         "else ± the binomial standard error over its episodes; the cost columns are means over the seeds.",
         "",
         "| task | policy | latent | seeds | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
-        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity | latent KL |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in table:
         subtasks = ", ".join(f"{k} {m:.0f}±{s:.0f}" for k, (m, s) in row["subtask_pct"].items())
         codebook = (
             "-" if row["codebook_usage"] is None else f"{row['codebook_usage']:.2f} / {row['codebook_perplexity']:.1f}"
         )
+        kl = "-" if row["latent_kl"] is None else f"{row['latent_kl']:.3f}"
         m, s = row["success_pct"]
         per_seed = row["success_pct_per_seed"]
         seeds = f" ({', '.join(f'{v:.0f}' for v in per_seed)})" if len(per_seed) > 1 else ""
@@ -114,7 +118,7 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
             f"| {m:.0f} ± {s:.0f}{seeds} | {subtasks} "
             f"| {row['train_step_ms']:.0f} | {row['peak_rss_mb']:.0f} | {row['params'] / 1e6:.2f}M "
             f"| {row['checkpoint_mb']:.1f} | {row['select_action_ms_p50']:.2f} / {row['select_action_ms_p95']:.2f} "
-            f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} |"
+            f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} | {kl} |"
         )
     return "\n".join(lines + ratio_lines(table)) + "\n"
 

@@ -4,6 +4,9 @@
   (collapse), `num_codes` when the batch spreads uniformly over the whole codebook.
 - usage: fraction of the codebook used by at least one sample of the batch. A batch of B samples can use at
   most min(B, K) codes, so read it against B / K.
+
+With `kl_weight > 0` the policy also logs `mean_code_perplexity`, the perplexity of the codes nearest to the
+encoder's means: 1 while the latent carries nothing about the chunk, however spread the sampled codes are.
 """
 
 import torch

@@ -145,6 +145,10 @@ class QILPolicy(ACTPolicy):
             kl = gaussian_kl(encoded.mu, encoded.log_sigma_x2)
             loss = loss + self.config.kl_weight * kl
             loss_dict["kl_loss"] = kl.item()
+            # The codes above come from sampled z_c, so their perplexity stays high even when the encoder
+            # ignores the chunk (mu = 0, sigma = 1: posterior collapse); the codes of the means show it.
+            means = codebook_metrics(self.quantizer.nearest(encoded.mu), self.config.num_codes)
+            loss_dict["mean_code_perplexity"] = means["codebook_perplexity"]
         if encoded.style_mu is not None:
             style_kl = gaussian_kl(encoded.style_mu, encoded.style_log_sigma_x2)
             loss = loss + self.config.style_kl_weight * style_kl

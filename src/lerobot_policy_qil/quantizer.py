@@ -60,6 +60,14 @@ class ChunkQuantizer(nn.Module):
         z_q, indices, loss = self.vq(z_c)
         return Quantized(z_q, indices.long(), loss.reshape(()))
 
+    @torch.no_grad()
+    def nearest(self, z: Tensor) -> Tensor:
+        """z: (B, m) -> (B,) long, the index of each row's nearest code. Unlike `forward`, no gradient, no loss
+        and no codebook update (the EMA back end updates in every training-mode forward)."""
+        if self.kind == "fsq":
+            return self.fsq(z[:, None])[1][:, 0].long()
+        return torch.cdist(z, self.codebook).argmin(-1)
+
     def codes(self, indices: Tensor) -> Tensor:
         """indices: (B,) long -> (B, m) codebook entries."""
         if self.kind == "fsq":

@@ -65,3 +65,17 @@ def test_the_report_pools_other_seeds_of_the_same_settings_only(tmp_path, monkey
     monkeypatch.setitem(bench.PROFILES, "extra-seeds", replace(extra, steps=base.steps + 1))
     with pytest.raises(SystemExit, match="differs from 'cpu'"):
         bench.planned_runs(main, ["StackCubes-v0"], ["act"])
+
+
+def test_the_latent_kl_column_reads_each_policys_own_loss_name():
+    report = import_module("report")
+    act, qil = _result(1, 40), _result(1, 40)
+    act["train"]["final_losses"] = {"kld_loss": 0.002, "kl_loss": 5.0}  # ACT's own name is kld_loss
+    qil["policy"], qil["train"]["final_losses"] = "qil", {"kl_loss": 0.0, "kld_loss": 5.0}
+    rows = {row["policy"]: row for row in report.aggregate([act, qil])}
+    assert rows["act"]["latent_kl"] == pytest.approx(0.002)
+    assert rows["qil"]["latent_kl"] == 0.0  # a collapsed latent, not a missing value
+    assert "| 0.000 |" in report.markdown(report.PROFILES["cpu"], [rows["qil"]], _MACHINE, [])
+
+
+_MACHINE = {"cores": 2, "memory_gb": 1.0, "cpu": "x", "python": "3.12"}

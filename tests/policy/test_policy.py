@@ -30,11 +30,23 @@ def test_forward_reports_every_loss_term(kl_weight):
         "codebook_usage",
     }
     assert expected <= info.keys()
-    assert ("kl_loss" in info) == (kl_weight > 0)
+    assert ("kl_loss" in info) == ("mean_code_perplexity" in info) == (kl_weight > 0)
     assert all(isinstance(v, float) for v in info.values())
     total = info["reconstruction_loss"] + info["quantization_loss"] + info["prior_loss"]
     total += kl_weight * info.get("kl_loss", 0.0)
     assert loss.item() == pytest.approx(total, rel=1e-5)
+
+
+def test_a_collapsed_encoder_shows_in_the_mean_codes_not_the_sampled_ones():
+    torch.manual_seed(0)
+    policy = QILPolicy(tiny_config(with_image=False)).train()
+    out = policy.action_encoder.latent_output_proj
+    torch.nn.init.zeros_(out.weight)
+    torch.nn.init.zeros_(out.bias)  # mu = 0 and sigma = 1 for every chunk: the latent ignores the chunk
+    _, info = policy.forward(random_batch(policy.config, batch_size=64))
+    assert info["kl_loss"] == pytest.approx(0.0, abs=1e-6)
+    assert info["codebook_perplexity"] > 2.0  # sampled z_c land on many codes
+    assert info["mean_code_perplexity"] == pytest.approx(1.0)
 
 
 def test_padded_actions_do_not_count_in_the_reconstruction_loss():

@@ -80,3 +80,15 @@ def test_metrics_on_uniform_and_skewed_batches():
     entropy = -(0.75 * math.log(0.75) + 0.25 * math.log(0.25))
     assert skewed["codebook_perplexity"] == pytest.approx(math.exp(entropy), rel=1e-5)
     assert skewed["codebook_usage"] == pytest.approx(2 / 16)
+
+
+@pytest.mark.parametrize("kind", QUANTIZER_FIELDS)
+def test_nearest_matches_forward_and_leaves_the_codebook_alone(kind):
+    torch.manual_seed(0)
+    quantizer = ChunkQuantizer(tiny_config(**QUANTIZER_FIELDS[kind])).train()
+    z = torch.randn(32, quantizer.codebook.shape[1])
+    quantizer(z)  # the first training forward k-means initialises vq / ema codebooks
+    before = quantizer.codebook.clone()
+    indices = quantizer.nearest(z * 2)
+    torch.testing.assert_close(quantizer.codebook, before)  # an EMA forward in training mode would move it
+    assert torch.equal(indices, quantizer.eval()(z * 2).indices)
