@@ -1,6 +1,6 @@
 """Success vs training steps, chunked vs temporally ensembled execution, QIL beside ACT.
 
-    python benchmarks/steps_curve.py --profile cpu --task StackCubes-v0
+    python benchmarks/steps_curve.py --profile cpu --task StackCubes-v0 [--policies qil] [--variants ensemble]
 
 Evaluates every checkpoint of the profile's training runs (one every `save_freq` steps; trained by
 `make bench` through lerobot-train, or here if it has not run yet) with lerobot-eval on the profile's
@@ -31,14 +31,15 @@ VARIANTS = {
 }
 
 
-def curve(profile, task: str, policy: str, data: Path) -> list[dict]:
+def curve(profile, task: str, policy: str, data: Path, variants: list[str]) -> list[dict]:
     seed = profile.train_seeds[0]
     train(profile, task, policy, seed, data)
     run_dir = run_path(profile, task, policy, seed)
     points = []
     for step in range(profile.save_freq, profile.steps + 1, profile.save_freq):
         checkpoint = run_dir / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
-        for variant, overrides in VARIANTS.items():
+        for variant in variants:
+            overrides = VARIANTS[variant]
             out = run_dir / "curve" / f"eval_{step}_{variant}"
             # the variant replaces the profile's own execution setting, whatever that is
             run = partial(evaluate, replace(profile, eval_overrides=overrides), task, checkpoint, out, {})
@@ -62,7 +63,7 @@ def markdown(profile, task: str, points: list[dict], machine_info: dict) -> str:
         "|---|---|" + "---|" * len(step_list),
     ]
     for policy in dict.fromkeys(p["policy"] for p in points):
-        for variant in VARIANTS:
+        for variant in dict.fromkeys(p["variant"] for p in points):
             row = {p["step"]: p for p in points if p["policy"] == policy and p["variant"] == variant}
             cells = [f"{row[s]['success_pct']:.0f} ± {row[s]['se_pct']:.0f}" for s in step_list]
             lines.append(f"| {policy} | {variant} | " + " | ".join(cells) + " |")
@@ -74,6 +75,8 @@ def figure(points: list[dict], path: Path, title: str) -> None:
     for policy in dict.fromkeys(p["policy"] for p in points):
         for variant, style in zip(VARIANTS, ("-", "--"), strict=True):
             row = [p for p in points if p["policy"] == policy and p["variant"] == variant]  # in step order
+            if not row:
+                continue
             x = [p["step"] for p in row]
             y = [p["success_pct"] for p in row]
             line = ax.plot(x, y, style, marker="o", label=f"{policy} ({variant})")[0]
@@ -95,6 +98,7 @@ def main() -> None:
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
     parser.add_argument("--task", default="StackCubes-v0")
     parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
+    parser.add_argument("--variants", nargs="*", choices=VARIANTS, default=list(VARIANTS), help="executions to run")
     args = parser.parse_args()
     profile = PROFILES[args.profile]
     if args.task not in profile.tasks:
@@ -102,7 +106,7 @@ def main() -> None:
     if not profile.save_freq or profile.steps % profile.save_freq:
         parser.error(f"profile {profile.name!r} keeps no checkpoints to compare (save_freq={profile.save_freq})")
     data = record_demos(profile, args.task)
-    points = [p for policy in args.policies for p in curve(profile, args.task, policy, data)]
+    points = [p for policy in args.policies for p in curve(profile, args.task, policy, data, args.variants)]
     out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}"
     info = machine()
     out.with_suffix(".json").write_text(json.dumps({"machine": info, "points": points}, indent=1))
