@@ -71,6 +71,11 @@ def aggregate(results: list[dict]) -> list[dict]:
                 # KL of the chunk encoder's posterior from N(0, I) at the last step (QIL's kl_loss, ACT's
                 # kld_loss): near 0 means the latent carries nothing about the chunk (posterior collapse)
                 "latent_kl": _mean_of(losses, "kl_loss" if policy == "qil" else "kld_loss"),
+                # each seed's cost figures, so QIL / ACT ratios can pair the seeds both policies ran
+                "cost_per_seed": {
+                    r["seed"]: {"train_step_ms": t["train_step_ms_median"], "peak_rss_mb": t["peak_rss_mb"], **lat}
+                    for (r, _), t, lat in zip(items, train, latency, strict=True)
+                },
             }
         )
     return table
@@ -130,12 +135,24 @@ def ratio_lines(table: list[dict]) -> list[str]:
     for row in table:
         act = next((r for r in table if r["task"] == row["task"] and r["policy"] == "act"), None)
         if row["policy"] == "qil" and act is not None:
-            ratios = " | ".join(f"{row[k] / act[k]:.2f}" for k in keys)
-            rows.append(f"| {row['task']} | {row['mode']} | {ratios} |")
+            paired = sorted(set(row["cost_per_seed"]) & set(act["cost_per_seed"]))
+            if not paired:
+                continue
+            ratios = " | ".join(f"{_paired_mean(row, paired, k) / _paired_mean(act, paired, k):.2f}" for k in keys)
+            rows.append(f"| {row['task']} | {row['mode']} | {', '.join(map(str, paired))} | {ratios} |")
     if not rows:  # no task has both policies (e.g. a QIL-only ablation)
         return []
-    header = ["", "QIL / ACT (1.00 = equal, < 1 = QIL cheaper):", "", "| task | latent | " + " | ".join(keys) + " |"]
-    return [*header, "|---|---|" + "---|" * len(keys), *rows]
+    header = [
+        "",
+        "QIL / ACT (1.00 = equal, < 1 = QIL cheaper), means over the training seeds both policies ran:",
+        "",
+        "| task | latent | seeds | " + " | ".join(keys) + " |",
+    ]
+    return [*header, "|---|---|---|" + "---|" * len(keys), *rows]
+
+
+def _paired_mean(row: dict, seeds: list[int], key: str) -> float:
+    return statistics.mean(row["cost_per_seed"][seed][key] for seed in seeds)
 
 
 def figure(table: list[dict], path: Path, title: str) -> None:

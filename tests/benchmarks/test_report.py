@@ -79,3 +79,13 @@ def test_the_latent_kl_column_reads_each_policys_own_loss_name():
 
 
 _MACHINE = {"cores": 2, "memory_gb": 1.0, "cpu": "x", "python": "3.12"}
+
+
+def test_cost_ratios_pair_the_seeds_both_policies_ran():
+    report = import_module("report")
+    act, qil1, qil2 = _result(1, 40), _result(1, 40), _result(2, 40)
+    for r in (qil1, qil2):
+        r["policy"] = "qil"
+    qil2["train"]["train_step_ms_median"] = 600.0  # seed 2 only QIL has, trained on a slower day
+    lines = report.ratio_lines(report.aggregate([act, qil1, qil2]))
+    assert lines[-1] == "| StackCubes-v0 | default | 1 | 1.00 | 1.00 | 1.00 | 1.00 |"  # not 2.00 from the means
