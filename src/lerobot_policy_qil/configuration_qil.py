@@ -91,7 +91,8 @@ class QILConfig(ACTConfig):
     on the benchmark's StackCubes with 100 demos QIL reached 74% (recent_actions) / 82% (prior) with 0 and
     94% / 94% with 10 (ACT 96%); on RingInsertion with 30 demos 0% with 0 and 20% with 10 (ACT 20%).
     On those scripted (single-mode) demos 10 collapses the latent, as it does ACT's: KL ~0.001 nats, every
-    chunk's mean maps to one code (`mean_code_perplexity` 1), so both latent sources give that code.
+    chunk's mean maps to one code (RingInsertion, `benchmarks/fit_error.py --recorded-code`), so both
+    latent sources mostly give that code; watch `mean_code_perplexity` on your own data.
     """
 
     pretrained_backbone_weights: str | None = None
