@@ -37,7 +37,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
-from measure import load_checkpoint, open_loop_predictor, record_expert_demos, sample_frames
+from measure import checkpoint_config, load_checkpoint, open_loop_predictor, record_expert_demos, sample_frames
 
 HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
@@ -89,14 +89,6 @@ def recorded_code_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict
         latent = torch.cat([recorded.z_q, policy._style(batch, len(frames), encoded=None)], dim=-1)
         chunk = post(policy.model.decode(encoder_out, encoder_pos, latent))
     return chunk[:, :horizon, ARM].numpy(), recorded.indices.numpy(), guessed.numpy()
-
-
-def policy_type(checkpoint: str) -> str:
-    return json.loads((Path(checkpoint) / "config.json").read_text())["type"]
-
-
-def chunk_size(checkpoint: str) -> int:
-    return json.loads((Path(checkpoint) / "config.json").read_text())["chunk_size"]
 
 
 def held_state(frames: list[dict], horizon: int) -> np.ndarray:
@@ -151,11 +143,12 @@ def main() -> None:
     env = gym.make(f"lerobot_env_panda/{args.task}", task=args.task, obs_type="state")
     ik = ArmIK(env.unwrapped.model, rest_qpos=np.zeros(7))
     checkpoints = [item.split("=", 1) for item in args.checkpoint]
+    configs = {path: checkpoint_config(path) for _, path in checkpoints}
+    steps = max(args.horizon, *(config["chunk_size"] for config in configs.values()))  # recorded actions per frame
     rows, prior_codes = [], []
     for data_label, root in datasets:
         repo_id = f"local/{Path(root).name}"
         fps = LeRobotDatasetMetadata(repo_id, root=root).fps
-        steps = max(args.horizon, *(chunk_size(path) for _, path in checkpoints))
         ds = LeRobotDataset(repo_id, root=root, delta_timestamps={ACTION: [t / fps for t in range(steps)]})
         frames = sample_frames(ds, args.frames)
         groups = {"all frames": np.ones(len(frames), bool), "placing": placing(args.task, ds, frames)}
@@ -163,7 +156,7 @@ def main() -> None:
         codes = {}  # QIL checkpoint label -> (N,) recorded chunks' codes, (N,) its prior's guesses
         for ckpt_label, path in checkpoints:
             predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
-            if args.recorded_code and policy_type(path) == "qil":
+            if args.recorded_code and configs[path]["type"] == "qil":
                 predicted, *codes[ckpt_label] = recorded_code_targets(path, ds, frames, args.horizon)
                 predictions[f"{ckpt_label}, recorded chunk's code"] = predicted
         groups = {group: mask for group, mask in groups.items() if mask.any()}

@@ -153,13 +153,18 @@ def sample_frames(ds, n: int) -> list[dict]:
     return [ds[int(i)] for i in picks]
 
 
+def checkpoint_config(checkpoint: Path | str) -> dict:
+    """The policy config a checkpoint was saved with (its `config.json`), e.g. `type`, `chunk_size`."""
+    return json.loads((Path(checkpoint) / "config.json").read_text())
+
+
 def open_loop_predictor(checkpoint: Path | str, ds, frames: list[dict]):
     """(observations, predict): the frames' observations stacked into a raw batch, and a function from such a
     batch to the checkpoint's unnormalized (N, chunk, A) chunks through LeRobot's processors. QIL predicts
     with its `prior` latent (it needs no action history, so a probe sees one observation's effect alone)."""
     import torch
 
-    is_qil = json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil"
+    is_qil = checkpoint_config(checkpoint)["type"] == "qil"
     overrides = {"device": "cpu", **({"latent_source": "prior"} if is_qil else {})}
     policy, pre, post = load_checkpoint(checkpoint, overrides, ds_meta=ds.meta)
     policy.eval()

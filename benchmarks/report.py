@@ -49,8 +49,17 @@ def aggregate(results: list[dict]) -> list[dict]:
         success = _rate(episodes, lambda e: e[0])
         subtasks = {name: _rate(episodes, lambda e, k=k: e[1] >= k) for k, name in enumerate(SUBTASKS[task], start=1)}
         train = [r["train"] for r, _ in items]
-        latency = [r["latency"][mode] for r, _ in items]
         losses = [t["final_losses"] for t in train]
+        # each seed's cost figures: the row shows their means, and QIL / ACT ratios pair the seeds both ran
+        cost_per_seed = {
+            r["seed"]: {
+                "train_step_ms": r["train"]["train_step_ms_median"],
+                "peak_rss_mb": r["train"]["peak_rss_mb"],
+                **r["latency"][mode],
+            }
+            for r, _ in items
+        }
+        costs = list(cost_per_seed.values())
         table.append(
             {
                 "task": task,
@@ -61,21 +70,15 @@ def aggregate(results: list[dict]) -> list[dict]:
                 "success_pct": success,
                 "success_pct_per_seed": _per_seed(episodes, lambda e: e[0]),
                 "subtask_pct": subtasks,
-                "train_step_ms": statistics.mean(t["train_step_ms_median"] for t in train),
-                "peak_rss_mb": statistics.mean(t["peak_rss_mb"] for t in train),
                 "params": train[0]["params"],
                 "checkpoint_mb": train[0]["checkpoint_mb"],
-                **{k: statistics.mean(lat[k] for lat in latency) for k in latency[0] if k != "n_chunks"},
+                **{k: statistics.mean(c[k] for c in costs) for k in costs[0] if k != "n_chunks"},
                 "codebook_usage": _mean_of(losses, "codebook_usage"),
                 "codebook_perplexity": _mean_of(losses, "codebook_perplexity"),
                 # KL of the chunk encoder's posterior from N(0, I) at the last step (QIL's kl_loss, ACT's
                 # kld_loss): near 0 means the latent carries nothing about the chunk (posterior collapse)
                 "latent_kl": _mean_of(losses, "kl_loss" if policy == "qil" else "kld_loss"),
-                # each seed's cost figures, so QIL / ACT ratios can pair the seeds both policies ran
-                "cost_per_seed": {
-                    r["seed"]: {"train_step_ms": t["train_step_ms_median"], "peak_rss_mb": t["peak_rss_mb"], **lat}
-                    for (r, _), t, lat in zip(items, train, latency, strict=True)
-                },
+                "cost_per_seed": cost_per_seed,
             }
         )
     return table
