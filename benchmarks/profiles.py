@@ -118,6 +118,16 @@ PROFILES = {
     # A third StackCubes seed (ACT's first two differ by 20 points) and RingInsertion seed (QIL below ACT
     # on the first two, 1.5-1.9 standard errors each).
     "cpu-seed3": replace(_CPU, name="cpu-seed3", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(3,)),
+    # The prior head's cross-entropy reaches the shared observation encoder; on collapsed latents its target
+    # is the code of a noise sample, which nothing in the observation predicts. At 0.01 the head itself still
+    # learns at Adam's full rate (only its loss reaches it) while the encoder gets 1% of that noise.
+    "cpu-ring-prior-weight": replace(
+        _CPU,
+        name="cpu-ring-prior-weight",
+        tasks=("RingInsertion-v0",),
+        train_seeds=(3,),
+        qil_args=(*_QIL, "--policy.prior_weight=0.01"),
+    ),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over
