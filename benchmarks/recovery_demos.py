@@ -2,8 +2,8 @@
 scripted expert takes over at a handover point, and what the expert does from that state on (its own
 phases from there) is kept as a new episode when it inserts the ring.
 
-The policies lose the ring in the last centimetres of the descent ("Where RingInsertion fails" in the
-README), in states the clean demos never visit (the expert's ring is centred before it comes down), so
+The policies lose the ring in the last centimetres of the descent ("Where RingInsertion fails" in
+benchmarks/README.md), in states the clean demos never visit (the expert's ring is centred before it comes down), so
 these episodes label exactly those states with the expert's correction. Handovers:
 
 - near the peg (`--heights`, ring bottom above the peg top, mm): the held ring within 3 cm of the axis;
