@@ -75,6 +75,9 @@ def aggregate(results: list[dict]) -> list[dict]:
                 **{k: statistics.mean(c[k] for c in costs) for k in costs[0] if k != "n_chunks"},
                 "codebook_usage": _mean_of(losses, "codebook_usage"),
                 "codebook_perplexity": _mean_of(losses, "codebook_perplexity"),
+                # the perplexity above counts codes of sampled z_c (noise under collapse); this one the codes
+                # of the encoder's means, logged by runs trained after it was added
+                "mean_code_perplexity": _mean_of(losses, "mean_code_perplexity"),
                 # KL of the chunk encoder's posterior from N(0, I) at the last step (QIL's kl_loss, ACT's
                 # kld_loss): near 0 means the latent carries nothing about the chunk (posterior collapse)
                 "latent_kl": _mean_of(losses, "kl_loss" if policy == "qil" else "kld_loss"),
@@ -109,14 +112,16 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
         "else ± the binomial standard error over its episodes; the cost columns are means over the seeds.",
         "",
         "| task | policy | latent | seeds | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
-        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity | latent KL |",
+        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity / mean-code perplexity | latent KL |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in table:
         subtasks = ", ".join(f"{k} {m:.0f}±{s:.0f}" for k, (m, s) in row["subtask_pct"].items())
-        codebook = (
-            "-" if row["codebook_usage"] is None else f"{row['codebook_usage']:.2f} / {row['codebook_perplexity']:.1f}"
-        )
+        codebook = "-"
+        if row["codebook_usage"] is not None:
+            means = row["mean_code_perplexity"]
+            codebook = f"{row['codebook_usage']:.2f} / {row['codebook_perplexity']:.1f} / "
+            codebook += "-" if means is None else f"{means:.1f}"
         kl = "-" if row["latent_kl"] is None else f"{row['latent_kl']:.3f}"
         m, s = row["success_pct"]
         per_seed = row["success_pct_per_seed"]

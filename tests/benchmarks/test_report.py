@@ -78,6 +78,17 @@ def test_the_latent_kl_column_reads_each_policys_own_loss_name():
     assert "| 0.000 |" in report.markdown(report.PROFILES["cpu"], [rows["qil"]], _MACHINE, [])
 
 
+def test_the_codebook_column_shows_the_mean_code_perplexity_where_it_was_logged():
+    report = import_module("report")
+    collapsed, older = _result(1, 40), _result(2, 40)
+    sampled = {"codebook_usage": 0.5, "codebook_perplexity": 12.7}
+    collapsed["policy"], collapsed["train"]["final_losses"] = "qil", {**sampled, "mean_code_perplexity": 1.0}
+    older["policy"], older["train"]["final_losses"] = "qil", sampled  # trained before the metric existed
+    cells = [report.markdown(report.PROFILES["cpu"], report.aggregate([r]), _MACHINE, []) for r in (collapsed, older)]
+    assert "| 0.50 / 12.7 / 1.0 |" in cells[0]
+    assert "| 0.50 / 12.7 / - |" in cells[1]
+
+
 _MACHINE = {"cores": 2, "memory_gb": 1.0, "cpu": "x", "python": "3.12"}
 
 
