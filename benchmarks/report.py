@@ -112,7 +112,8 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
         "else ± the binomial standard error over its episodes; the cost columns are means over the seeds.",
         "",
         "| task | policy | latent | seeds | success % | subtasks % | step ms | peak RSS MB | params | ckpt MB "
-        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity / mean-code perplexity | latent KL |",
+        "| select_action ms p50/p95 | chunk ms p50/p95 | codebook usage / perplexity / mean-code perplexity "
+        "| latent KL |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in table:
