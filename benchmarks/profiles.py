@@ -121,6 +121,7 @@ PROFILES = {
     # The prior head's cross-entropy reaches the shared observation encoder; on collapsed latents its target
     # is the code of a noise sample, which nothing in the observation predicts. At 0.01 the head itself still
     # learns at Adam's full rate (only its loss reaches it) while the encoder gets 1% of that noise.
+    # Measured at 4000 steps: 14% vs the `cpu-seed3` run's 16% (README, "The prior head's loss is not the gap").
     "cpu-ring-prior-weight": replace(
         _CPU,
         name="cpu-ring-prior-weight",
