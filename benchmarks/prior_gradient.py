@@ -23,6 +23,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION
 from measure import checkpoint_config, load_checkpoint, sample_frames
+from torch import Tensor
 
 HERE = Path(__file__).resolve().parent
 # the modules between the observation and the encoder output, which the decoder and the prior head share
@@ -30,18 +31,20 @@ ENCODER = ("encoder.", "robot_state_input_proj.", "env_state_input_proj.", "prio
            "backbone.", "img_feat_input_proj.")  # fmt: skip
 
 
-def split_gradient(policy, batch: dict, params: list[torch.Tensor], seed: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(rest, prior): the flattened gradient of the loss without the prior term, and the prior term's."""
+def split_gradient(policy, batch: dict, params: list[Tensor], seed: int) -> tuple[Tensor, Tensor, dict]:
+    """(rest, prior, losses): the flattened gradient of the loss without the prior term, the prior term's,
+    and the loss dict of the pass with the checkpoint's own `prior_weight`."""
     weight = policy.config.prior_weight
-    grads = []
+    grads, loss_dicts = [], []
     for w in (weight, 0.0):
         policy.config.prior_weight = w
         torch.manual_seed(seed)
-        loss, _ = policy.forward(batch)
+        loss, loss_dict = policy.forward(batch)
         grads.append(torch.cat([g.flatten() for g in torch.autograd.grad(loss, params)]))
+        loss_dicts.append(loss_dict)
     policy.config.prior_weight = weight
     total, rest = grads
-    return rest, total - rest
+    return rest, total - rest, loss_dicts[0]
 
 
 def measure(checkpoint: str, root: str, batches: int, batch_size: int) -> dict:
@@ -61,11 +64,10 @@ def measure(checkpoint: str, root: str, batches: int, batch_size: int) -> dict:
     rest, prior, losses = [], [], []
     for b in range(batches):
         batch = pre(torch.utils.data.default_collate(frames[b * batch_size : (b + 1) * batch_size]))
-        g_rest, g_prior = split_gradient(policy, batch, params, seed=b)
+        g_rest, g_prior, loss_dict = split_gradient(policy, batch, params, seed=b)
         rest.append(g_rest)
         prior.append(g_prior)
-        with torch.no_grad():
-            losses.append(policy.forward(batch)[1])
+        losses.append(loss_dict)
     rest, prior = torch.stack(rest), torch.stack(prior)  # (batches, n_params)
     share = prior.pow(2).mean(0) / (prior.pow(2).mean(0) + rest.pow(2).mean(0)).clamp_min(1e-30)
     return {
