@@ -154,9 +154,13 @@ PROFILES = {
         recovery_from=("cpu-ring-recovery", 12000),
         recovery_args=("--grasp", "--new-layouts", "1000", "60"),
     ),
+    # The paper's image path on this CPU: two 64x64 cameras and the joint state, no object poses, so the
+    # policy must find the box in the images (its position varies over 10 x 16 cm). BoxLid, the task the
+    # state profiles solve fully, because 3000 steps at batch 16 (~35 min per policy here) see a fifth of
+    # the `cpu-4k` profile's samples. policy_cost.py times this profile's sizes on StackCubes-v0 demos.
     "cpu-pixels": Profile(
         name="cpu-pixels",
-        tasks=("StackCubes-v0",),
+        tasks=("BoxLid-v0",),
         obs_type="pixels_agent_pos",
         shared_args=(*_SMALL, "--policy.vision_backbone=resnet18"),
         qil_args=_QIL,

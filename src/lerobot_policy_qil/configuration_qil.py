@@ -60,12 +60,12 @@ class QILConfig(ACTConfig):
         reconstruction_loss: "l1" (ACT's choice) or "l2" (the paper's Eq. 12), averaged over the
             non-padded actions of the chunk.
         latent_source: Where `z_q` comes from at inference. Both are trained in every run, so one checkpoint
-            supports both and the field can be overridden at eval (`--policy.latent_source=prior`).
+            supports both and the field can be overridden at eval (`--policy.latent_source=recent_actions`).
+            - "prior" (the default): a categorical head on the observation encoder predicts the code index;
+              it is trained with cross-entropy on the (detached) index of the target chunk's code.
             - "recent_actions": the paper's DEPLOYQIL (Algorithm 1): the policy keeps the last `chunk_size`
               executed actions, encodes and quantizes them, and decodes the next chunk. At the start of an
               episode the missing history is padded with the current joint state.
-            - "prior": a categorical head on the observation encoder predicts the code index; it is trained
-              with cross-entropy on the (detached) index of the target chunk's code.
         prior_weight: Weight of the prior head's cross-entropy loss. Must be > 0 when
             `latent_source="prior"`.
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
@@ -93,6 +93,12 @@ class QILConfig(ACTConfig):
     On those scripted (single-mode) demos 10 collapses the latent, as it does ACT's: KL ~0.001 nats, every
     chunk's mean maps to one code (RingInsertion, `benchmarks/fit_error.py --recorded-code`), so both
     latent sources mostly give that code; watch `mean_code_perplexity` on your own data.
+
+    `latent_source` defaults to "prior", not the paper's "recent_actions": on the `cpu` benchmark the two
+    succeed equally from the same checkpoints (BoxLid 100 / 100%, StackCubes 84 / 84%, RingInsertion 19 /
+    18% over three seeds), and "prior" skips the transformer pass over the action history, so a chunk costs
+    0.82x ACT's against 1.57x (`benchmarks/policy_cost.py`, state model). Prefer "recent_actions" where
+    `prior_loss` stays near ln(K): the observation does not tell which code to use.
     """
 
     pretrained_backbone_weights: str | None = None
@@ -117,7 +123,7 @@ class QILConfig(ACTConfig):
     reconstruction_loss: str = "l1"
 
     # Inference latent.
-    latent_source: str = "recent_actions"
+    latent_source: str = "prior"
     prior_weight: float = 1.0
 
     # Style variable (Eq. 11).
