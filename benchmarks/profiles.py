@@ -131,6 +131,11 @@ PROFILES = {
     ),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
+    # The same with beta = 1: at 10 the latent collapses (mean_code_perplexity 1.0 from step ~70), at 0 it
+    # carried the whole chunk (RingInsertion 0%). Does a latent in between keep information and help?
+    "cpu-4k-ring-kl1": replace(
+        _CPU, name="cpu-4k-ring-kl1", tasks=("RingInsertion-v0",), steps=4000, qil_args=(*_QIL, "--policy.kl_weight=1")
+    ),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over
     # near the peg, and its recoveries join the 30 demos (benchmarks/recovery_demos.py); 4000 steps, ensembled.
     "cpu-4k-ring-recovery": replace(
