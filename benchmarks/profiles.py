@@ -89,6 +89,22 @@ _CPU_100 = replace(_CPU_4K, name="cpu-100demos", tasks=("StackCubes-v0",), n_dem
 _QIL_KL0 = (*_QIL, "--policy.kl_weight=0")
 _QIL_KL10 = (*_QIL, "--policy.kl_weight=10")
 
+# The paper's image path on this CPU: two 64x64 cameras and the joint state, no object poses, so the
+# policy must find the box in the images (its position varies over 10 x 16 cm). BoxLid, the task the
+# state profiles solve fully, because 3000 steps at batch 16 (47-62 min per policy here) see a fifth of
+# the `cpu-4k` profile's samples. policy_cost.py times this profile's sizes on StackCubes-v0 demos.
+_CPU_PIXELS = Profile(
+    name="cpu-pixels",
+    tasks=("BoxLid-v0",),
+    obs_type="pixels_agent_pos",
+    shared_args=(*_SMALL, "--policy.vision_backbone=resnet18"),
+    qil_args=_QIL,
+    steps=3000,
+    batch_size=16,
+    train_seeds=(1,),
+    image_size=(64, 64),
+)
+
 PROFILES = {
     "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
@@ -159,20 +175,12 @@ PROFILES = {
         recovery_from=("cpu-ring-recovery", 12000),
         recovery_args=("--grasp", "--new-layouts", "1000", "60"),
     ),
-    # The paper's image path on this CPU: two 64x64 cameras and the joint state, no object poses, so the
-    # policy must find the box in the images (its position varies over 10 x 16 cm). BoxLid, the task the
-    # state profiles solve fully, because 3000 steps at batch 16 (~35 min per policy here) see a fifth of
-    # the `cpu-4k` profile's samples. policy_cost.py times this profile's sizes on StackCubes-v0 demos.
-    "cpu-pixels": Profile(
-        name="cpu-pixels",
-        tasks=("BoxLid-v0",),
-        obs_type="pixels_agent_pos",
-        shared_args=(*_SMALL, "--policy.vision_backbone=resnet18"),
-        qil_args=_QIL,
-        steps=3000,
-        batch_size=16,
-        train_seeds=(1,),
-        image_size=(64, 64),
+    "cpu-pixels": _CPU_PIXELS,
+    # cpu-pixels' QIL did not learn (reconstruction loss 0.75 at 3000 steps, ACT's 0.08): there the prior
+    # head's loss on the collapsed latent's noise codes sends the observation encoder a 37x larger gradient
+    # than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
+    "cpu-pixels-prior-weight": replace(
+        _CPU_PIXELS, name="cpu-pixels-prior-weight", qil_args=(*_QIL, "--policy.prior_weight=0.01")
     ),
     "gpu": Profile(
         name="gpu",
