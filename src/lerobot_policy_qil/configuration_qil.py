@@ -67,7 +67,10 @@ class QILConfig(ACTConfig):
               executed actions, encodes and quantizes them, and decodes the next chunk. At the start of an
               episode the missing history is padded with the current joint state.
         prior_weight: Weight of the prior head's cross-entropy loss. Must be > 0 when
-            `latent_source="prior"`.
+            `latent_source="prior"`. The loss also reaches the shared observation encoder: with images
+            (benchmark profile `cpu-pixels`, ResNet18 from scratch) 1.0 kept QIL from learning at all, while
+            0.01 learned as fast as ACT over the first 200 steps (`benchmarks/early_loss.py`); use 0.01
+            on images until a full run settles the default.
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
             - "none": no style variable.
             - "task": a learned embedding of the dataset's task string, so one policy trains on several
