@@ -18,14 +18,19 @@ from measure import last_checkpoint
 from profiles import _QIL, PROFILES
 from run_benchmark import HERE, run_path, train_one, training_data
 
-WINDOWS = ((1, 1), (41, 60), (91, 110), (141, 160), (181, 200))
+def windows(steps: int) -> list[tuple[int, int]]:
+    """Step 1, then windows a tenth of the run wide around its quarter, half and three quarters, and its
+    last tenth: for 200 steps (1, 1), (41, 60), (91, 110), (141, 160), (181, 200)."""
+    width = max(steps // 10, 1)
+    middle = [(c - width // 2 + 1, c - width // 2 + width) for c in (steps // 4, steps // 2, 3 * steps // 4)]
+    return [(1, 1), *middle, (steps - width + 1, steps)]
 
 
-def window_means(log: str, key: str) -> dict[str, float]:
-    """Mean of `key` logged at the steps of each window (steps are logged every step: --log_freq=1)."""
+def window_means(log: str, key: str, spans: list[tuple[int, int]]) -> dict[str, float]:
+    """Mean of `key` logged at the steps of each span (steps are logged every step: --log_freq=1)."""
     values = {int(s): float(v) for s, v in re.findall(rf"step:(\d+) .*?{key}:([0-9.]+)", log)}
     means = {}
-    for lo, hi in WINDOWS:
+    for lo, hi in spans:
         window = [values[s] for s in range(lo, hi + 1) if s in values]
         if window:
             means[f"{lo}-{hi}"] = round(sum(window) / len(window), 3)
@@ -52,15 +57,15 @@ def main() -> None:
             early = replace(profile, steps=args.steps, qil_args=(*_QIL, f"--policy.prior_weight={weight:g}"))
             train_one(early, "qil", seed, data, out)
         logs[f"qil, prior_weight {weight:g}"] = ("qil", out.parent / f"{out.name}.train.log")
-    rows = []
+    rows, spans = [], windows(args.steps)
     for label, (policy, log) in logs.items():
         text = log.read_text()
-        reconstruction = window_means(text, "l1_loss" if policy == "act" else "reconstruction_loss")
-        prior = window_means(text, "prior_loss") if policy == "qil" else {}
+        reconstruction = window_means(text, "l1_loss" if policy == "act" else "reconstruction_loss", spans)
+        prior = window_means(text, "prior_loss", spans) if policy == "qil" else {}
         rows.append({"run": label, "reconstruction": reconstruction, "prior": prior})
     out = HERE / "results" / f"early_loss_{profile.name}"
     out.with_suffix(".json").write_text(json.dumps({"profile": profile.name, "task": task, "rows": rows}, indent=1))
-    cols = [f"{lo}-{hi}" for lo, hi in WINDOWS]
+    cols = [f"{lo}-{hi}" for lo, hi in spans]
     md = [
         f"# First {args.steps} steps: `{profile.name}` profile, {task}, seed {seed}",
         "",

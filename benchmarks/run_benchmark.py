@@ -132,7 +132,7 @@ def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> 
     run_dir = run_path(profile, task, policy, seed)
     stats = train(profile, task, policy, seed, data)
     checkpoint = run_dir / "train" / "checkpoints" / "last" / "pretrained_model"
-    modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("recent_actions", "prior")}
+    modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("prior", "recent_actions")}
     evals = {}
     for mode, overrides in modes.items():
         out = run_dir / f"eval_{mode}"
