@@ -18,6 +18,7 @@ from measure import last_checkpoint
 from profiles import _QIL, PROFILES
 from run_benchmark import HERE, run_path, train_one, training_data
 
+
 def windows(steps: int) -> list[tuple[int, int]]:
     """Step 1, then windows a tenth of the run wide around its quarter, half and three quarters, and its
     last tenth: for 200 steps (1, 1), (41, 60), (91, 110), (141, 160), (181, 200)."""
