@@ -15,7 +15,7 @@ import re
 from dataclasses import replace
 
 from measure import last_checkpoint
-from profiles import _QIL, PROFILES
+from profiles import _QIL_VQ, PROFILES
 from run_benchmark import HERE, run_path, train_one, training_data
 
 
@@ -55,7 +55,7 @@ def main() -> None:
     for weight in args.prior_weights:
         out = HERE / "runs" / f"{profile.name}-early" / f"prior_weight_{weight:g}"
         if last_checkpoint(out) is None:  # its only checkpoint is the last step's: a cut-off run starts again
-            early = replace(profile, steps=args.steps, qil_args=(*_QIL, f"--policy.prior_weight={weight:g}"))
+            early = replace(profile, steps=args.steps, qil_args=(*_QIL_VQ, f"--policy.prior_weight={weight:g}"))
             train_one(early, "qil", seed, data, out)
         logs[f"qil, prior_weight {weight:g}"] = ("qil", out.parent / f"{out.name}.train.log")
     rows, spans = [], windows(args.steps)

@@ -59,7 +59,10 @@ _SMALL = (
     "--policy.dropout=0.1",
     "--policy.pretrained_backbone_weights=null",
 )
-_QIL = ("--policy.quantizer=vq", "--policy.codebook_size=32")
+_QIL_VQ = ("--policy.quantizer=vq", "--policy.codebook_size=32")
+# prior_weight's default became 0.01 after the profiles below ran (`cpu-pixels-prior-weight`): they name
+# 1.0, the value their cached runs were trained with.
+_QIL = (*_QIL_VQ, "--policy.prior_weight=1")
 
 # The first `cpu` profile: 4000 steps, chunks of 10 executed open loop. The ablations below build on it.
 _CPU_4K = Profile(
@@ -143,7 +146,7 @@ PROFILES = {
         name="cpu-ring-prior-weight",
         tasks=("RingInsertion-v0",),
         train_seeds=(3,),
-        qil_args=(*_QIL, "--policy.prior_weight=0.01"),
+        qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01"),
     ),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
@@ -180,7 +183,7 @@ PROFILES = {
     # head's loss on the collapsed latent's noise codes sends the observation encoder a 37x larger gradient
     # than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
     "cpu-pixels-prior-weight": replace(
-        _CPU_PIXELS, name="cpu-pixels-prior-weight", qil_args=(*_QIL, "--policy.prior_weight=0.01")
+        _CPU_PIXELS, name="cpu-pixels-prior-weight", qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01")
     ),
     "gpu": Profile(
         name="gpu",
@@ -194,7 +197,7 @@ PROFILES = {
             "--policy.optimizer_lr_backbone=1e-5",
             "--policy.pretrained_backbone_weights=null",
         ),
-        qil_args=_QIL,
+        qil_args=_QIL_VQ,  # today's defaults
         steps=2000,
         batch_size=32,
         train_seeds=(1,),

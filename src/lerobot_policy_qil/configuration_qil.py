@@ -67,10 +67,11 @@ class QILConfig(ACTConfig):
               executed actions, encodes and quantizes them, and decodes the next chunk. At the start of an
               episode the missing history is padded with the current joint state.
         prior_weight: Weight of the prior head's cross-entropy loss. Must be > 0 when
-            `latent_source="prior"`. The loss also reaches the shared observation encoder: with images
-            (benchmark profile `cpu-pixels`, ResNet18 from scratch) 1.0 kept QIL from learning at all, while
-            0.01 learned as fast as ACT over the first 200 steps (`benchmarks/early_loss.py`); use 0.01
-            on images until a full run settles the default.
+            `latent_source="prior"`. The head's own parameters get only this loss, so under Adam they learn
+            at the same rate whatever the weight; the weight sets how hard the loss pulls the shared
+            observation encoder toward predicting the code. With images (benchmark profile `cpu-pixels`,
+            ResNet18 from scratch) 1.0 kept QIL from learning at all (BoxLid 0%, ACT 42%), 0.01 learned
+            (`cpu-pixels-prior-weight`); on the state model the two measured the same. Hence 0.01.
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
             - "none": no style variable.
             - "task": a learned embedding of the dataset's task string, so one policy trains on several
@@ -127,7 +128,7 @@ class QILConfig(ACTConfig):
 
     # Inference latent.
     latent_source: str = "prior"
-    prior_weight: float = 1.0
+    prior_weight: float = 0.01
 
     # Style variable (Eq. 11).
     style: str = "none"

@@ -32,8 +32,9 @@ def test_forward_reports_every_loss_term(kl_weight):
     assert expected <= info.keys()
     assert ("kl_loss" in info) == ("mean_code_perplexity" in info) == (kl_weight > 0)
     assert all(isinstance(v, float) for v in info.values())
-    total = info["reconstruction_loss"] + info["quantization_loss"] + info["prior_loss"]
-    total += kl_weight * info.get("kl_loss", 0.0)
+    config = policy.config
+    total = info["reconstruction_loss"] + config.quantization_weight * info["quantization_loss"]
+    total += config.prior_weight * info["prior_loss"] + kl_weight * info.get("kl_loss", 0.0)
     assert loss.item() == pytest.approx(total, rel=1e-5)
 
 
