@@ -71,7 +71,8 @@ class QILConfig(ACTConfig):
             at the same rate whatever the weight; the weight sets how hard the loss pulls the shared
             observation encoder toward predicting the code. With images (benchmark profile `cpu-pixels`,
             ResNet18 from scratch) 1.0 kept QIL from learning at all (BoxLid 0%, ACT 42%), 0.01 learned
-            (`cpu-pixels-prior-weight`); on the state model the two measured the same. Hence 0.01.
+            (`cpu-pixels-prior-weight`, 56%). On the state model 0.01 measured lower on one seed each
+            (`make demo` 56 vs 72%, RingInsertion 14 vs 16%): consider 1.0 for state-only policies.
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
             - "none": no style variable.
             - "task": a learned embedding of the dataset's task string, so one policy trains on several
