@@ -28,4 +28,3 @@ def test_window_means_average_the_named_loss_over_each_window_and_skip_empty_win
 def test_windows_scale_with_the_run_length_and_end_at_its_last_step():
     assert windows(200) == [(1, 1), (41, 60), (91, 110), (141, 160), (181, 200)]
     assert windows(1000) == [(1, 1), (201, 300), (451, 550), (701, 800), (901, 1000)]
-    assert windows(1000)[-1][1] == 1000
