@@ -14,7 +14,7 @@ import json
 import re
 from dataclasses import replace
 
-from measure import last_checkpoint
+from measure import last_checkpoint, train_log
 from profiles import _QIL_VQ, PROFILES
 from run_benchmark import HERE, run_path, train_one, training_data
 
@@ -49,7 +49,7 @@ def main() -> None:
     data = training_data(profile, task)
     logs = {}
     for policy in ("qil", "act"):
-        log = run_path(profile, task, policy, seed) / "train.train.log"
+        log = train_log(run_path(profile, task, policy, seed) / "train")
         if log.is_file():
             logs[f"{policy} (the profile's run)"] = (policy, log)
     for weight in args.prior_weights:
@@ -57,7 +57,7 @@ def main() -> None:
         if last_checkpoint(out) is None:  # its only checkpoint is the last step's: a cut-off run starts again
             early = replace(profile, steps=args.steps, qil_args=(*_QIL_VQ, f"--policy.prior_weight={weight:g}"))
             train_one(early, "qil", seed, data, out)
-        logs[f"qil, prior_weight {weight:g}"] = ("qil", out.parent / f"{out.name}.train.log")
+        logs[f"qil, prior_weight {weight:g}"] = ("qil", train_log(out))
     rows, spans = [], windows(args.steps)
     for label, (policy, log) in logs.items():
         text = log.read_text()

@@ -77,6 +77,11 @@ def last_checkpoint(out_dir: Path) -> Path | None:
     return last if last.is_dir() else None
 
 
+def train_log(out_dir: Path) -> Path:
+    """Where `lerobot_train` keeps the full output of the run in `out_dir`: beside it, `<name>.train.log`."""
+    return out_dir.parent / f"{out_dir.name}.train.log"
+
+
 def lerobot_train(args: list[str], out_dir: Path, resume: bool = False) -> dict:
     """Run lerobot-train with `--log_freq=1` and return params, median step time and peak RSS.
 
@@ -84,7 +89,7 @@ def lerobot_train(args: list[str], out_dir: Path, resume: bool = False) -> dict:
     from the last one with its saved config (`args` are not used then) and the log grows, so the step-time
     median covers every step run (one repeated after the last checkpoint counts twice); wall time and peak
     RSS are those of the resumed part (`resumed` says so)."""
-    log_path = out_dir.parent / f"{out_dir.name}.train.log"
+    log_path = train_log(out_dir)
     last = last_checkpoint(out_dir) if resume else None
     if resumed := last is not None:
         cmd = [str(BIN / "lerobot-train"), f"--config_path={last / 'train_config.json'}", "--resume=true"]

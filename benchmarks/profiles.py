@@ -179,9 +179,9 @@ PROFILES = {
         recovery_args=("--grasp", "--new-layouts", "1000", "60"),
     ),
     "cpu-pixels": _CPU_PIXELS,
-    # cpu-pixels' QIL did not learn (reconstruction loss 0.75 at 3000 steps, ACT's 0.08): there the prior
-    # head's loss on the collapsed latent's noise codes sends the observation encoder a 37x larger gradient
-    # than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
+    # cpu-pixels' QIL did not learn (reconstruction loss 0.65-0.93 over its last 1000 steps, ACT's L1 0.08):
+    # there the prior head's loss on the collapsed latent's noise codes sends the observation encoder a 37x
+    # larger gradient than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
     # (0.01 became the default after it.) ACT gets cpu-pixels' exact arguments here, so that run serves both:
     # link its folder (runs/cpu-pixels/BoxLid-v0/act_seed1) instead of training it again.
     "cpu-pixels-prior-weight": replace(
