@@ -37,6 +37,9 @@ class Profile:
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), so extra seeds can be run task by task
     seeds_from: tuple[str, ...] = ()
+    # a profile that differs from this one only in name and QIL's arguments: the report takes ACT's runs
+    # from it (same ACT arguments, checked) instead of training ACT again
+    act_from: str | None = None
 
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
@@ -106,6 +109,13 @@ _CPU_PIXELS = Profile(
     batch_size=16,
     train_seeds=(1,),
     image_size=(64, 64),
+)
+
+# `make demo`'s configuration (its sizes are _SMALL's: StackCubes, state, 3000 steps at batch 64, ensembled)
+# at today's defaults, with other training seeds. The demo reached 56% at prior_weight 0.01 and 72% at 1.0
+# (`cpu-demo-pw1`), one seed each: is that the weight or the seed? (`--policies qil`)
+_DEMO = replace(
+    _CPU, name="cpu-demo", tasks=("StackCubes-v0",), steps=3000, save_freq=0, train_seeds=(2, 3), qil_args=_QIL_VQ
 )
 
 PROFILES = {
@@ -182,11 +192,15 @@ PROFILES = {
     # cpu-pixels' QIL did not learn (reconstruction loss 0.65-0.93 over its last 1000 steps, ACT's L1 0.08):
     # there the prior head's loss on the collapsed latent's noise codes sends the observation encoder a 37x
     # larger gradient than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
-    # (0.01 became the default after it.) ACT gets cpu-pixels' exact arguments here, so that run serves both:
-    # link its folder (runs/cpu-pixels/BoxLid-v0/act_seed1) instead of training it again.
+    # (0.01 became the default after it.) ACT would get cpu-pixels' exact arguments here: its run serves both.
     "cpu-pixels-prior-weight": replace(
-        _CPU_PIXELS, name="cpu-pixels-prior-weight", qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01")
+        _CPU_PIXELS,
+        name="cpu-pixels-prior-weight",
+        qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01"),
+        act_from="cpu-pixels",
     ),
+    "cpu-demo": _DEMO,
+    "cpu-demo-pw1": replace(_DEMO, name="cpu-demo-pw1", qil_args=_QIL, act_from="cpu-demo"),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

@@ -153,17 +153,29 @@ def machine() -> dict:
     }
 
 
+def run_owner(profile: Profile, policy: str) -> Profile:
+    """The profile whose run of `policy` `profile` reports: `profile.act_from` for ACT if it names one and
+    differs only in name and QIL's arguments (checked), else `profile` itself."""
+    if policy != "act" or profile.act_from is None:
+        return profile
+    other = PROFILES[profile.act_from]
+    if replace(other, name=profile.name, qil_args=profile.qil_args, act_from=None) != replace(profile, act_from=None):
+        sys.exit(f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments: ACT not shared")
+    return other
+
+
 def planned_runs(profile: Profile, tasks: list[str], policies: list[str]) -> list[tuple[Profile, str, str, int]]:
-    """(owner profile, task, policy, seed) of every run the report covers: the profile's own, then the other
-    training seeds of the profiles in `profile.seeds_from` (same settings, checked), in task order."""
-    runs = [(profile, t, p, s) for t in tasks for p in policies for s in profile.train_seeds]
+    """(owner profile, task, policy, seed) of every run the report covers: the profile's own (ACT's from
+    `profile.act_from`), then the other training seeds of the profiles in `profile.seeds_from` (same
+    settings, checked), in task order."""
+    runs = [(run_owner(profile, p), t, p, s) for t in tasks for p in policies for s in profile.train_seeds]
     for name in profile.seeds_from:
         other = PROFILES[name]
         same = dict(name=profile.name, tasks=profile.tasks, train_seeds=profile.train_seeds, seeds_from=())
         if replace(other, **same) != replace(profile, seeds_from=()):
             sys.exit(f"profile {name!r} differs from {profile.name!r} in more than tasks and seeds: not pooled")
         seeds = sorted(set(other.train_seeds) - set(profile.train_seeds))
-        runs += [(other, t, p, s) for t in tasks if t in other.tasks for p in policies for s in seeds]
+        runs += [(run_owner(other, p), t, p, s) for t in tasks if t in other.tasks for p in policies for s in seeds]
     return runs
 
 
@@ -173,12 +185,17 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="*", help="subset of the profile's tasks")
     parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
     parser.add_argument(
+        "--seeds", nargs="*", type=int, help="run only these of the profile's training seeds (the report lists all)"
+    )
+    parser.add_argument(
         "--report-only",
         action="store_true",
         help="write the results of the finished runs, run nothing (lists the rest)",
     )
     args = parser.parse_args()
     profile = PROFILES[args.profile]
+    if unknown := set(args.seeds or ()) - set(profile.train_seeds):
+        sys.exit(f"profile {profile.name!r} trains seeds {list(profile.train_seeds)}, not {sorted(unknown)}")
     if profile.device == "cuda" and not args.report_only:
         import torch
 
@@ -186,7 +203,7 @@ def main() -> None:
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
     for owner, task, policy, seed in planned_runs(profile, args.tasks or profile.tasks, args.policies):
-        if owner is profile and not args.report_only:
+        if owner is profile and not args.report_only and seed in (args.seeds or profile.train_seeds):
             data[task] = data.get(task) or training_data(profile, task)
             done = run_one(profile, task, policy, seed, data[task])
         else:

@@ -67,6 +67,18 @@ def test_the_report_pools_other_seeds_of_the_same_settings_only(tmp_path, monkey
         bench.planned_runs(main, ["StackCubes-v0"], ["act"])
 
 
+def test_act_runs_come_from_act_from_when_only_qils_arguments_differ(monkeypatch):
+    bench = import_module("run_benchmark")
+    base = bench.PROFILES["cpu-pixels"]
+    variant = replace(base, name="qil-variant", qil_args=("--policy.prior_weight=0.5",), act_from="cpu-pixels")
+    runs = bench.planned_runs(variant, ["BoxLid-v0"], ["act", "qil"])
+    assert [(owner.name, policy) for owner, _, policy, _ in runs] == [("cpu-pixels", "act"), ("qil-variant", "qil")]
+
+    monkeypatch.setitem(bench.PROFILES, "cpu-pixels", replace(base, steps=base.steps + 1))
+    with pytest.raises(SystemExit, match="in more than QIL's arguments"):
+        bench.planned_runs(variant, ["BoxLid-v0"], ["act"])
+
+
 def test_the_latent_kl_column_reads_each_policys_own_loss_name():
     report = import_module("report")
     act, qil = _result(1, 40), _result(1, 40)
