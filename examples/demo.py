@@ -117,7 +117,8 @@ def main() -> None:
     evaluate += ["--env.type=panda", f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}"]
     evaluate += [f"--eval.n_episodes={args.eval_episodes}", "--eval.batch_size=2", "--seed=100000"]
     # ACT's temporal ensembling: a new chunk every control step, overlapping chunks averaged. On this
-    # checkpoint it lifts success from 60% (10 actions per chunk, open loop) to 72% (README).
+    # configuration's checkpoint at prior_weight=1.0 it lifted success from 60% (10 actions per chunk,
+    # open loop) to 72%.
     evaluate += ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"]
     run([*evaluate, f"--output_dir={eval_dir}"], args.out / "eval.log")
 
