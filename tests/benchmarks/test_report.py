@@ -112,3 +112,22 @@ def test_cost_ratios_pair_the_seeds_both_policies_ran():
     qil2["train"]["train_step_ms_median"] = 600.0  # seed 2 only QIL has, trained on a slower day
     lines = report.ratio_lines(report.aggregate([act, qil1, qil2]))
     assert lines[-1] == "| StackCubes-v0 | default | 1 | 1.00 | 1.00 | 1.00 | 1.00 |"  # not 2.00 from the means
+
+
+def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp_path, monkeypatch):
+    bench, compare = import_module("run_benchmark"), import_module("compare_profiles")
+    monkeypatch.setattr(bench, "HERE", tmp_path)
+    a = replace(bench.PROFILES["cpu-demo"], name="a", train_seeds=(2, 3))
+    b = replace(a, name="b", qil_args=("--policy.prior_weight=1",))
+    for profile in (a, b):
+        monkeypatch.setitem(compare.PROFILES, profile.name, profile)
+    for profile, seed, successes in ((a, 2, 20), (a, 3, 30), (b, 2, 40)):
+        run = bench.run_path(profile, "StackCubes-v0", "qil", seed)
+        run.mkdir(parents=True)
+        (run / "result.json").write_text(json.dumps({**_result(seed, successes), "policy": "qil"}))
+
+    rows = compare.rows(["a", "b"], "StackCubes-v0", "qil")
+    assert [(r["profile"], r["success_pct_per_seed"]) for r in rows] == [("a", {2: 40.0, 3: 60.0}), ("b", {2: 80.0})]
+    assert rows[0]["success_pct_std"] == pytest.approx(2**0.5 * 10)
+    assert rows[1]["success_pct_std"] is None  # one seed: no spread claimed
+    assert "prior_weight=1" in compare.markdown(rows, "StackCubes-v0", "qil")

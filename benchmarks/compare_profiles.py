@@ -1,0 +1,103 @@
+"""Success of one policy on one task across profiles that differ in one setting, seed by seed.
+
+    python benchmarks/compare_profiles.py --name demo_prior_weight --task StackCubes-v0 \
+        --profiles cpu-demo cpu-demo-pw1
+
+Reads the finished runs (`runs/<profile>/<task>/<policy>_seed*/result.json`) of each profile, nothing is
+trained. Writes `results/compare_<name>.{json,md,png}`: each profile's QIL arguments, each latent mode's
+success per training seed, their mean and std, and a plot with one dot per seed.
+"""
+
+import argparse
+import json
+import statistics
+import sys
+
+import matplotlib
+from profiles import PROFILES
+from report import SUBTASKS
+from run_benchmark import HERE, finished
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
+    """One row per (profile, latent mode) with each finished seed's success and first-subtask rate (%)."""
+    out = []
+    for name in profiles:
+        profile = PROFILES[name]
+        results = [r for s in profile.train_seeds if (r := finished(profile, task, policy, s))]
+        if not results:
+            sys.exit(f"profile {name!r} has no finished {policy} run on {task}")
+        for mode in results[0]["eval"]:
+            evals = {r["seed"]: r["eval"][mode] for r in results}
+            success = {s: 100 * statistics.mean(e["success"]) for s, e in evals.items()}
+            first = {s: 100 * statistics.mean(m >= 1 for m in e["max_reward"]) for s, e in evals.items()}
+            out.append(
+                {
+                    "profile": name,
+                    "qil_args": list(profile.qil_args) if policy == "qil" else [],
+                    "mode": mode,
+                    "success_pct_per_seed": success,
+                    f"{SUBTASKS[task][0]}_pct_per_seed": first,
+                    "success_pct_mean": statistics.mean(success.values()),
+                    "success_pct_std": statistics.stdev(success.values()) if len(success) > 1 else None,
+                }
+            )
+    return out
+
+
+def markdown(table: list[dict], task: str, policy: str) -> str:
+    first = SUBTASKS[task][0]
+    lines = [
+        f"### {policy.upper()} on {task}: success per training seed",
+        "",
+        f"| profile | {policy} arguments | latent | success % per seed | mean ± std | {first} % per seed |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in table:
+        seeds = ", ".join(f"{s}: {v:.0f}" for s, v in row["success_pct_per_seed"].items())
+        grasped = ", ".join(f"{v:.0f}" for v in row[f"{first}_pct_per_seed"].values())
+        std = "" if row["success_pct_std"] is None else f" ± {row['success_pct_std']:.0f}"
+        args = " ".join(a.removeprefix("--policy.") for a in row["qil_args"]) or "-"
+        mean = f"{row['success_pct_mean']:.0f}{std}"
+        lines.append(f"| `{row['profile']}` | {args} | {row['mode']} | {seeds} | {mean} | {grasped} |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(table: list[dict], path, title: str) -> None:
+    """One column per (profile, mode): a dot per training seed (labelled) and a bar at their mean."""
+    fig, ax = plt.subplots(figsize=(1.6 * len(table) + 1.5, 3.6))
+    for x, row in enumerate(table):
+        ax.bar(x, row["success_pct_mean"], 0.6, alpha=0.35)
+        for seed, value in row["success_pct_per_seed"].items():
+            ax.plot(x, value, "ko", ms=4)
+            ax.annotate(f"seed {seed}", (x, value), xytext=(6, -3), textcoords="offset points", fontsize=7)
+    ax.set_xticks(range(len(table)), [f"{r['profile']}\n{r['mode']}" for r in table], fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success %")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--name", required=True, help="suffix of the results files")
+    parser.add_argument("--task", required=True, choices=sorted(SUBTASKS))
+    parser.add_argument("--profiles", nargs="+", required=True, choices=sorted(PROFILES))
+    parser.add_argument("--policy", default="qil", choices=("act", "qil"))
+    args = parser.parse_args()
+    table = rows(args.profiles, args.task, args.policy)
+    out = HERE / "results" / f"compare_{args.name}"
+    payload = {"task": args.task, "policy": args.policy, "rows": table}
+    out.with_suffix(".json").write_text(json.dumps(payload, indent=1))
+    out.with_suffix(".md").write_text(markdown(table, args.task, args.policy))
+    figure(table, out.with_suffix(".png"), f"{args.policy.upper()} on {args.task}, profiles side by side")
+    print(out.with_suffix(".md").read_text())
+
+
+if __name__ == "__main__":
+    main()
