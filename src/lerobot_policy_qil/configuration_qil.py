@@ -66,13 +66,15 @@ class QILConfig(ACTConfig):
             - "recent_actions": the paper's DEPLOYQIL (Algorithm 1): the policy keeps the last `chunk_size`
               executed actions, encodes and quantizes them, and decodes the next chunk. At the start of an
               episode the missing history is padded with the current joint state.
-        prior_weight: Weight of the prior head's cross-entropy loss. Must be > 0 when
+        prior_weight: Weight of the prior head's cross-entropy loss; None (the default) resolves it from the
+            features when the policy is built: 0.01 with image features, 1.0 without. Must be > 0 when
             `latent_source="prior"`. The head's own parameters get only this loss, so under Adam they learn
             at the same rate whatever the weight; the weight sets how hard the loss pulls the shared
             observation encoder toward predicting the code. With images (benchmark profile `cpu-pixels`,
             ResNet18 from scratch) 1.0 kept QIL from learning at all (BoxLid 0%, ACT 42%), 0.01 learned
-            (`cpu-pixels-prior-weight`, 56%). On the state model 0.01 measured lower on one seed each
-            (`make demo` 56 vs 72%, RingInsertion 14 vs 16%): consider 1.0 for state-only policies.
+            (`cpu-pixels-prior-weight`, 56%). On the state model 1.0 did better: `make demo`'s configuration
+            at training seed 2 stacked 56% at 1.0 and 40% at 0.01 (`benchmarks/results/
+            compare_demo_prior_weight.md`; the README gives the other seeds).
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
             - "none": no style variable.
             - "task": a learned embedding of the dataset's task string, so one policy trains on several
@@ -129,7 +131,7 @@ class QILConfig(ACTConfig):
 
     # Inference latent.
     latent_source: str = "prior"
-    prior_weight: float = 0.01
+    prior_weight: float | None = None
 
     # Style variable (Eq. 11).
     style: str = "none"
@@ -169,6 +171,8 @@ class QILConfig(ACTConfig):
             "dead_code_threshold",
         ):
             value = getattr(self, name)
+            if value is None and name == "prior_weight":  # resolved in validate_features
+                continue
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"`{name}` ({value}) must be a finite number >= 0.")
         if self.latent_source == "prior" and self.prior_weight == 0:
@@ -185,6 +189,8 @@ class QILConfig(ACTConfig):
         if self.action_feature is None:
             raise ValueError("QIL needs an `action` feature in the dataset (or env) to predict; none was found.")
         super().validate_features()
+        if self.prior_weight is None:  # the measured better weight per observation type (docstring)
+            self.prior_weight = 0.01 if self.image_features else 1.0
 
     @property
     def num_codes(self) -> int:

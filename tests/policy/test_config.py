@@ -27,6 +27,13 @@ def test_kl_weight_defaults_to_acts_beta():
     assert QILPolicy(tiny_config()).action_encoder.variational
 
 
+@pytest.mark.parametrize("with_image, weight", [(True, 0.01), (False, 1.0)])
+def test_prior_weight_resolves_from_the_observations_unless_given(with_image, weight):
+    # 1.0 kept QIL from learning on images, 0.01 cost success on state (configuration_qil's docstring)
+    assert QILPolicy(tiny_config(with_image=with_image)).config.prior_weight == weight
+    assert QILPolicy(tiny_config(with_image=with_image, prior_weight=0.5)).config.prior_weight == 0.5
+
+
 def test_fsq_codebook_size_is_product_of_levels():
     assert QILConfig(quantizer="fsq", latent_dim=3, fsq_levels=[4, 5, 6]).num_codes == 120
 
