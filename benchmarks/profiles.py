@@ -63,8 +63,8 @@ _SMALL = (
     "--policy.pretrained_backbone_weights=null",
 )
 _QIL_VQ = ("--policy.quantizer=vq", "--policy.codebook_size=32")
-# prior_weight's default became 0.01 after the profiles below ran (`cpu-pixels-prior-weight`): they name
-# 1.0, the value their cached runs were trained with.
+# The profiles below ran when prior_weight's default was 1.0 (today it resolves from the observations: 0.01
+# with cameras, 1.0 without); they name the value their cached runs were trained with.
 _QIL = (*_QIL_VQ, "--policy.prior_weight=1")
 
 # The first `cpu` profile: 4000 steps, chunks of 10 executed open loop. The ablations below build on it.
@@ -112,10 +112,16 @@ _CPU_PIXELS = Profile(
 )
 
 # `make demo`'s configuration (its sizes are _SMALL's: StackCubes, state, 3000 steps at batch 64, ensembled)
-# at today's defaults, with other training seeds. The demo reached 56% at prior_weight 0.01 and 72% at 1.0
-# (`cpu-demo-pw1`), one seed each: is that the weight or the seed? (`--policies qil`)
+# with other training seeds, at prior_weight 0.01 (here) and 1.0 (`cpu-demo-pw1`): the demo had reached 56%
+# at 0.01 and 72% at 1.0, one seed each. Was that the weight or the seed? (`--policies qil`)
 _DEMO = replace(
-    _CPU, name="cpu-demo", tasks=("StackCubes-v0",), steps=3000, save_freq=0, train_seeds=(2, 3), qil_args=_QIL_VQ
+    _CPU,
+    name="cpu-demo",
+    tasks=("StackCubes-v0",),
+    steps=3000,
+    save_freq=0,
+    train_seeds=(2, 3),
+    qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01"),
 )
 
 PROFILES = {
@@ -192,7 +198,7 @@ PROFILES = {
     # cpu-pixels' QIL did not learn (reconstruction loss 0.65-0.93 over its last 1000 steps, ACT's L1 0.08):
     # there the prior head's loss on the collapsed latent's noise codes sends the observation encoder a 37x
     # larger gradient than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
-    # (0.01 became the default after it.) ACT would get cpu-pixels' exact arguments here: its run serves both.
+    # (0.01 is today's default with cameras.) ACT would get cpu-pixels' exact arguments: its run serves both.
     "cpu-pixels-prior-weight": replace(
         _CPU_PIXELS,
         name="cpu-pixels-prior-weight",
