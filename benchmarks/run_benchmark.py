@@ -153,13 +153,18 @@ def machine() -> dict:
     }
 
 
+def differs_only_in(profile: Profile, other: Profile, *fields: str) -> bool:
+    """Whether `other` equals `profile` once `fields` take `profile`'s values."""
+    return replace(other, **{f: getattr(profile, f) for f in fields}) == profile
+
+
 def run_owner(profile: Profile, policy: str) -> Profile:
     """The profile whose run of `policy` `profile` reports: `profile.act_from` for ACT if it names one and
     differs only in name and QIL's arguments (checked), else `profile` itself."""
     if policy != "act" or profile.act_from is None:
         return profile
     other = PROFILES[profile.act_from]
-    if replace(other, name=profile.name, qil_args=profile.qil_args, act_from=None) != replace(profile, act_from=None):
+    if not differs_only_in(profile, other, "name", "qil_args", "act_from"):
         sys.exit(f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments: ACT not shared")
     return other
 
@@ -171,8 +176,7 @@ def planned_runs(profile: Profile, tasks: list[str], policies: list[str]) -> lis
     runs = [(run_owner(profile, p), t, p, s) for t in tasks for p in policies for s in profile.train_seeds]
     for name in profile.seeds_from:
         other = PROFILES[name]
-        same = dict(name=profile.name, tasks=profile.tasks, train_seeds=profile.train_seeds, seeds_from=())
-        if replace(other, **same) != replace(profile, seeds_from=()):
+        if not differs_only_in(profile, other, "name", "tasks", "train_seeds", "seeds_from"):
             sys.exit(f"profile {name!r} differs from {profile.name!r} in more than tasks and seeds: not pooled")
         seeds = sorted(set(other.train_seeds) - set(profile.train_seeds))
         runs += [(run_owner(other, p), t, p, s) for t in tasks if t in other.tasks for p in policies for s in seeds]
