@@ -15,7 +15,7 @@ import sys
 
 import matplotlib
 from profiles import PROFILES
-from report import SUBTASKS
+from report import SUBTASKS, per_seed_rate
 from run_benchmark import HERE, finished
 
 matplotlib.use("Agg")
@@ -30,10 +30,12 @@ def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
         results = [r for s in profile.train_seeds if (r := finished(profile, task, policy, s))]
         if not results:
             sys.exit(f"profile {name!r} has no finished {policy} run on {task}")
+        seeds = [r["seed"] for r in results]
         for mode in results[0]["eval"]:
-            evals = {r["seed"]: r["eval"][mode] for r in results}
-            success = {s: 100 * statistics.mean(e["success"]) for s, e in evals.items()}
-            first = {s: 100 * statistics.mean(m >= 1 for m in e["max_reward"]) for s, e in evals.items()}
+            evals = [r["eval"][mode] for r in results]
+            episodes = [list(zip(e["success"], e["max_reward"], strict=True)) for e in evals]
+            success = dict(zip(seeds, per_seed_rate(episodes, lambda e: e[0]), strict=True))
+            first = dict(zip(seeds, per_seed_rate(episodes, lambda e: e[1] >= 1), strict=True))
             out.append(
                 {
                     "profile": name,

@@ -23,14 +23,14 @@ SUBTASKS = {
 }
 
 
-def _per_seed(runs: list[list], key) -> list[float]:
+def per_seed_rate(runs: list[list], key) -> list[float]:
     """Each run's rate (in %) of a per-episode boolean (one run per training seed)."""
     return [100 * sum(map(key, r)) / len(r) for r in runs]
 
 
 def _rate(runs: list[list], key) -> tuple[float, float]:
     """Mean and spread (in %) of a per-episode boolean over runs (one run per training seed)."""
-    per_seed = _per_seed(runs, key)
+    per_seed = per_seed_rate(runs, key)
     mean = statistics.mean(per_seed)
     if len(per_seed) > 1:
         return mean, statistics.stdev(per_seed)
@@ -68,7 +68,7 @@ def aggregate(results: list[dict]) -> list[dict]:
                 "seeds": [r["seed"] for r, _ in items],
                 "n_episodes": len(episodes[0]),
                 "success_pct": success,
-                "success_pct_per_seed": _per_seed(episodes, lambda e: e[0]),
+                "success_pct_per_seed": per_seed_rate(episodes, lambda e: e[0]),
                 "subtask_pct": subtasks,
                 "params": train[0]["params"],
                 "checkpoint_mb": train[0]["checkpoint_mb"],
