@@ -73,8 +73,8 @@ class QILConfig(ACTConfig):
             observation encoder toward predicting the code. With images (benchmark profile `cpu-pixels`,
             ResNet18 from scratch) 1.0 kept QIL from learning at all (BoxLid 0%, ACT 42%), 0.01 learned
             (`cpu-pixels-prior-weight`, 56%). On the state model 1.0 did better: `make demo`'s configuration
-            at training seed 2 stacked 56% at 1.0 and 40% at 0.01 (`benchmarks/results/
-            compare_demo_prior_weight.md`; the README gives the other seeds).
+            stacked 72, 56, 86% at 1.0 and 56, 40, 58% at 0.01 over training seeds 1000, 2, 3 (README,
+            "`prior_weight` on the state model").
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
             - "none": no style variable.
             - "task": a learned embedding of the dataset's task string, so one policy trains on several
