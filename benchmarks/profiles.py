@@ -169,7 +169,12 @@ PROFILES = {
     # The same with beta = 1: at 10 the latent collapses (mean_code_perplexity 1.0 from step ~70), at 0 it
     # carried the whole chunk (RingInsertion 0%). Does a latent in between keep information and help?
     "cpu-4k-ring-kl1": replace(
-        _CPU, name="cpu-4k-ring-kl1", tasks=("RingInsertion-v0",), steps=4000, qil_args=(*_QIL, "--policy.kl_weight=1")
+        _CPU,
+        name="cpu-4k-ring-kl1",
+        tasks=("RingInsertion-v0",),
+        steps=4000,
+        qil_args=(*_QIL, "--policy.kl_weight=1"),
+        act_from="cpu-4k-ring",
     ),
     # HG-DAgger on RingInsertion: the `cpu` run's 4000-step QIL checkpoint drives, the expert takes over
     # near the peg, and its recoveries join the 30 demos (benchmarks/recovery_demos.py); 4000 steps, ensembled.
