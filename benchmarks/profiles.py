@@ -37,8 +37,8 @@ class Profile:
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), so extra seeds can be run task by task
     seeds_from: tuple[str, ...] = ()
-    # a profile that differs from this one only in name and QIL's arguments: the report takes ACT's runs
-    # from it (same ACT arguments, checked) instead of training ACT again
+    # a profile that differs from this one only in name, QIL's arguments and training seeds: ACT's runs
+    # live in its run directory (same ACT arguments, checked), so they are trained once for both
     act_from: str | None = None
 
 
@@ -204,10 +204,13 @@ PROFILES = {
     # there the prior head's loss on the collapsed latent's noise codes sends the observation encoder a 37x
     # larger gradient than the rest of the loss (results/prior_gradient_boxlid_pixels.md). This keeps 1% of it.
     # (0.01 is today's default with cameras.) ACT would get cpu-pixels' exact arguments: its run serves both.
+    # Training seed 2 for both policies (`--seeds 2`; ACT's run goes to cpu-pixels' directory): the image
+    # side of prior_weight's default rested on seed 1 alone.
     "cpu-pixels-prior-weight": replace(
         _CPU_PIXELS,
         name="cpu-pixels-prior-weight",
         qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01"),
+        train_seeds=(1, 2),
         act_from="cpu-pixels",
     ),
     "cpu-demo": _DEMO,

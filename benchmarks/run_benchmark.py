@@ -160,11 +160,12 @@ def differs_only_in(profile: Profile, other: Profile, *fields: str) -> bool:
 
 def run_owner(profile: Profile, policy: str) -> Profile:
     """The profile whose run of `policy` `profile` reports: `profile.act_from` for ACT if it names one and
-    differs only in name and QIL's arguments (checked), else `profile` itself."""
+    differs only in name, QIL's arguments and training seeds (checked), else `profile` itself. A seed
+    the other profile does not list is trained into its run directory, where its ACT runs live."""
     if policy != "act" or profile.act_from is None:
         return profile
     other = PROFILES[profile.act_from]
-    if not differs_only_in(profile, other, "name", "qil_args", "act_from"):
+    if not differs_only_in(profile, other, "name", "qil_args", "act_from", "train_seeds"):
         sys.exit(f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments: ACT not shared")
     return other
 
@@ -181,6 +182,12 @@ def planned_runs(profile: Profile, tasks: list[str], policies: list[str]) -> lis
         seeds = sorted(set(other.train_seeds) - set(profile.train_seeds))
         runs += [(run_owner(other, p), t, p, s) for t in tasks if t in other.tasks for p in policies for s in seeds]
     return runs
+
+
+def trains(profile: Profile, owner: Profile) -> bool:
+    """Whether `--profile profile` trains a run `owner` holds: its own runs and its ACT runs in `act_from`'s
+    directory; pooled seeds (`seeds_from`) are trained by their own profiles."""
+    return owner is profile or owner.name == profile.act_from
 
 
 def main() -> None:
@@ -207,9 +214,9 @@ def main() -> None:
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
     for owner, task, policy, seed in planned_runs(profile, args.tasks or profile.tasks, args.policies):
-        if owner is profile and not args.report_only and seed in (args.seeds or profile.train_seeds):
-            data[task] = data.get(task) or training_data(profile, task)
-            done = run_one(profile, task, policy, seed, data[task])
+        if trains(profile, owner) and not args.report_only and seed in (args.seeds or profile.train_seeds):
+            data[owner.name, task] = data.get((owner.name, task)) or training_data(owner, task)
+            done = run_one(owner, task, policy, seed, data[owner.name, task])
         else:
             done = finished(owner, task, policy, seed)
         if done:

@@ -61,6 +61,7 @@ def test_the_report_pools_other_seeds_of_the_same_settings_only(tmp_path, monkey
         ("extra-seeds", "StackCubes-v0", 3),
     ]
     assert [bench.finished(*run) is not None for run in runs] == [False, False, True, False]
+    assert [bench.trains(main, owner) for owner, *_ in runs] == [True, True, False, False]  # pooled: run elsewhere
 
     monkeypatch.setitem(bench.PROFILES, "extra-seeds", replace(extra, steps=base.steps + 1))
     with pytest.raises(SystemExit, match="differs from 'cpu'"):
@@ -73,6 +74,9 @@ def test_act_runs_come_from_act_from_when_only_qils_arguments_differ(monkeypatch
     variant = replace(base, name="qil-variant", qil_args=("--policy.prior_weight=0.5",), act_from="cpu-pixels")
     runs = bench.planned_runs(variant, ["BoxLid-v0"], ["act", "qil"])
     assert [(owner.name, policy) for owner, _, policy, _ in runs] == [("cpu-pixels", "act"), ("qil-variant", "qil")]
+    assert all(bench.trains(variant, owner) for owner, *_ in runs)  # ACT's missing seeds are trained into cpu-pixels
+    more_seeds = bench.planned_runs(replace(variant, train_seeds=(1, 2)), ["BoxLid-v0"], ["act"])
+    assert [(owner.name, seed) for owner, _, _, seed in more_seeds] == [("cpu-pixels", 1), ("cpu-pixels", 2)]
 
     monkeypatch.setitem(bench.PROFILES, "cpu-pixels", replace(base, steps=base.steps + 1))
     with pytest.raises(SystemExit, match="in more than QIL's arguments"):
