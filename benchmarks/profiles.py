@@ -168,6 +168,7 @@ PROFILES = {
     "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
     # The same with beta = 1: at 10 the latent collapses (mean_code_perplexity 1.0 from step ~70), at 0 it
     # carried the whole chunk (RingInsertion 0%). Does a latent in between keep information and help?
+    # Measured: no (one code from step ~175; 22% in both modes vs 32%; README, "A weaker KL term").
     "cpu-4k-ring-kl1": replace(
         _CPU,
         name="cpu-4k-ring-kl1",
