@@ -213,8 +213,14 @@ def main() -> None:
         if not torch.cuda.is_available():
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
-    for owner, task, policy, seed in planned_runs(profile, args.tasks or profile.tasks, args.policies):
-        if trains(profile, owner) and not args.report_only and seed in (args.seeds or profile.train_seeds):
+    # the report covers both policies whichever --policies trains, so it never drops the other's rows
+    for owner, task, policy, seed in planned_runs(profile, args.tasks or profile.tasks, POLICIES):
+        if (
+            policy in args.policies
+            and trains(profile, owner)
+            and not args.report_only
+            and seed in (args.seeds or profile.train_seeds)
+        ):
             data[owner.name, task] = data.get((owner.name, task)) or training_data(owner, task)
             done = run_one(owner, task, policy, seed, data[owner.name, task])
         else:
