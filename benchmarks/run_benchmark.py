@@ -166,7 +166,10 @@ def run_owner(profile: Profile, policy: str) -> Profile:
         return profile
     other = PROFILES[profile.act_from]
     if not differs_only_in(profile, other, "name", "qil_args", "act_from", "train_seeds"):
-        sys.exit(f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments: ACT not shared")
+        sys.exit(
+            f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments and training seeds: "
+            "ACT not shared"
+        )
     return other
 
 
