@@ -37,8 +37,8 @@ class Profile:
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), so extra seeds can be run task by task
     seeds_from: tuple[str, ...] = ()
-    # a profile that differs from this one only in name, QIL's arguments and training seeds: ACT's runs
-    # live in its run directory (same ACT arguments, checked), so they are trained once for both
+    # a profile that differs from this one only in name, QIL's arguments, training seeds and more tasks:
+    # ACT's runs live in its run directory (same ACT arguments, checked), so they are trained once for both
     act_from: str | None = None
 
 
@@ -133,14 +133,21 @@ PROFILES = {
         name="cpu-ema",
         tasks=("StackCubes-v0",),
         qil_args=("--policy.quantizer=ema", "--policy.codebook_size=32", "--policy.kl_weight=0"),
+        act_from="cpu-4k",
     ),
     # Data scaling: the `cpu-4k` profile's StackCubes runs with 100 demos instead of 30, QIL with kl_weight=0
     # (`make bench PROFILE=cpu-100demos`).
     "cpu-100demos": replace(_CPU_100, qil_args=_QIL_KL0),
     # Ablation on that data: QIL with ACT's kl_weight (beta = 10, Eq. 15) before quantizing (now the default).
-    "cpu-100demos-kl10": replace(_CPU_100, name="cpu-100demos-kl10", qil_args=_QIL_KL10),
+    "cpu-100demos-kl10": replace(_CPU_100, name="cpu-100demos-kl10", qil_args=_QIL_KL10, act_from="cpu-100demos"),
     # The same with the cpu-4k profile's 30 demos, RingInsertion first (QIL's largest gap to ACT there).
-    "cpu-kl10": replace(_CPU_4K, name="cpu-kl10", tasks=("RingInsertion-v0", "StackCubes-v0"), qil_args=_QIL_KL10),
+    "cpu-kl10": replace(
+        _CPU_4K,
+        name="cpu-kl10",
+        tasks=("RingInsertion-v0", "StackCubes-v0"),
+        qil_args=_QIL_KL10,
+        act_from="cpu-4k",
+    ),
     # Data scaling on RingInsertion, both policies at today's defaults (`make bench PROFILE=cpu-100demos-ring`).
     "cpu-100demos-ring": replace(_CPU_100, name="cpu-100demos-ring", tasks=("RingInsertion-v0",)),
     # Its QIL run with a second training seed: do `prior` and `recent_actions` really differ there?

@@ -160,15 +160,17 @@ def differs_only_in(profile: Profile, other: Profile, *fields: str) -> bool:
 
 def run_owner(profile: Profile, policy: str) -> Profile:
     """The profile whose run of `policy` `profile` reports: `profile.act_from` for ACT if it names one and
-    differs only in name, QIL's arguments and training seeds (checked), else `profile` itself. A seed
-    the other profile does not list is trained into its run directory, where its ACT runs live."""
+    differs only in name, tasks (`profile`'s among its own), QIL's arguments and training seeds (checked),
+    else `profile` itself. A seed the other profile does not list is trained into its run directory,
+    where its ACT runs live."""
     if policy != "act" or profile.act_from is None:
         return profile
     other = PROFILES[profile.act_from]
-    if not differs_only_in(profile, other, "name", "qil_args", "act_from", "train_seeds"):
+    fields = ("name", "tasks", "qil_args", "act_from", "train_seeds")
+    if not differs_only_in(profile, other, *fields) or not set(profile.tasks) <= set(other.tasks):
         sys.exit(
-            f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments and training seeds: "
-            "ACT not shared"
+            f"profile {other.name!r} differs from {profile.name!r} in more than QIL's arguments, training seeds "
+            "and a subset of its tasks: ACT not shared"
         )
     return other
 

@@ -83,6 +83,15 @@ def test_act_runs_come_from_act_from_when_only_qils_arguments_differ(monkeypatch
         bench.planned_runs(variant, ["BoxLid-v0"], ["act"])
 
 
+def test_an_ablation_on_fewer_tasks_reports_acts_runs_of_those_tasks_only():
+    bench = import_module("run_benchmark")
+    ablation = bench.PROFILES["cpu-kl10"]  # QIL-only, on two of cpu-4k's three tasks
+    runs = bench.planned_runs(ablation, list(ablation.tasks), ["act"])
+    assert [(owner.name, task) for owner, task, _, _ in runs] == [("cpu-4k", t) for t in ablation.tasks]
+    with pytest.raises(SystemExit, match="a subset of its tasks"):  # a task cpu-4k never trained ACT on
+        bench.run_owner(replace(ablation, tasks=("RingInsertion-v0", "NewTask-v0")), "act")
+
+
 def test_the_latent_kl_column_reads_each_policys_own_loss_name():
     report = import_module("report")
     act, qil = _result(1, 40), _result(1, 40)
