@@ -47,7 +47,11 @@ def aggregate(results: list[dict]) -> list[dict]:
     for (task, policy, mode), items in sorted(rows.items()):
         episodes = [list(zip(ev["success"], ev["max_reward"], strict=True)) for _, ev in items]
         success = _rate(episodes, lambda e: e[0])
-        subtasks = {name: _rate(episodes, lambda e, k=k: e[1] >= k) for k, name in enumerate(SUBTASKS[task], start=1)}
+        # max_reward counts the subtasks achieved (they stay achieved); the last is the success itself (it
+        # ends the episode), so the one before it is read from the count without it: a lid closed without
+        # the grasp counts as closed, not as grasped
+        first, last = SUBTASKS[task]
+        subtasks = {first: _rate(episodes, lambda e: e[1] - e[0] >= 1), last: success}
         train = [r["train"] for r, _ in items]
         losses = [t["final_losses"] for t in train]
         # each seed's cost figures: the row shows their means, and QIL / ACT ratios pair the seeds both ran

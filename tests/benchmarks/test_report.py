@@ -92,6 +92,16 @@ def test_an_ablation_on_fewer_tasks_reports_acts_runs_of_those_tasks_only():
         bench.run_owner(replace(ablation, tasks=("RingInsertion-v0", "NewTask-v0")), "act")
 
 
+def test_subtasks_are_read_from_the_reward_count_and_the_success():
+    report = import_module("report")
+    result = _result(1, 0, n=4)
+    # grasped and stacked; grasped only; nothing; stacked without the grasp being judged (reward 1)
+    result["eval"]["default"] = {"success": [True, False, False, True], "max_reward": [2, 1, 0, 1]}
+    (row,) = report.aggregate([result])
+    assert row["subtask_pct"]["cube_stacked"][0] == row["success_pct"][0] == 50.0
+    assert row["subtask_pct"]["cube_grasped"][0] == 50.0  # the first and second episodes
+
+
 def test_the_latent_kl_column_reads_each_policys_own_loss_name():
     report = import_module("report")
     act, qil = _result(1, 40), _result(1, 40)
