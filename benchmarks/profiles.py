@@ -162,7 +162,8 @@ PROFILES = {
     "cpu-seed3": replace(_CPU, name="cpu-seed3", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(3,)),
     # Too few steps? QIL's StackCubes run (seed 1) rose from 68 to 78 to 82% (ensembled) at 4000, 8000 and
     # 12000 steps while ACT's stayed at 64% (steps_curve_cpu_StackCubes-v0.md): the same run to 20000 steps,
-    # checkpoints every 4000 (`steps_curve.py --profile cpu-20k-stack` evaluates each).
+    # checkpoints every 4000 (`steps_curve.py --profile cpu-20k-stack` evaluates each). Measured: 78% at 16000,
+    # 84% at 20000, so it levels off (benchmarks/README, "Longer training").
     "cpu-20k-stack": replace(_CPU, name="cpu-20k-stack", tasks=("StackCubes-v0",), steps=20000),
     # The prior head's cross-entropy reaches the shared observation encoder; on collapsed latents its target
     # is the code of a noise sample, which nothing in the observation predicts. At 0.01 the head itself still
