@@ -177,7 +177,8 @@ PROFILES = {
         qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01"),
     ),
     # The `cpu` profile's RingInsertion runs stopped at 4000 steps: the baseline of the recovery profile below.
-    "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000),
+    # Seed 3 asks whether QIL's lead at 4000 steps on seed 1 (32 vs 18%) holds on another training seed.
+    "cpu-4k-ring": replace(_CPU, name="cpu-4k-ring", tasks=("RingInsertion-v0",), steps=4000, train_seeds=(1, 3)),
     # The same with beta = 1: at 10 the latent collapses (mean_code_perplexity 1.0 from step ~70), at 0 it
     # carried the whole chunk (RingInsertion 0%). Does a latent in between keep information and help?
     # Measured: no (one code from step ~175; 22% in both modes vs 32%; README, "A weaker KL term").
