@@ -23,6 +23,10 @@ encoder's mean, quantized) instead of the prior head's guess, and counts the dis
 a latent that carries nothing about the chunk (posterior collapse) every chunk gets the same code, the
 guess is always right and the two predictions are the same.
 
+`--every-code` decodes each QIL checkpoint with every code that training draws (the codes of sampled `z_c`
+on the frames' recorded chunks, 1% of the draws or more) and reports how far apart their errors are: if
+the decoder ignores its code, every code predicts the same targets and the code deployed does not matter.
+
 The held-out demos (`--heldout` episodes from `--heldout-seed`, past the benchmark's demo seeds 0-29) are
 recorded once with `lerobot-panda-record` under `benchmarks/runs/heldout/`.
 """
@@ -70,25 +74,57 @@ def predicted_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], h
     return predict(observations)[:, :horizon, ARM].numpy()
 
 
-def recorded_code_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], horizon: int):
+class QILDecoder:
+    """A QIL checkpoint with the frames' observations encoded once, decoding them with any codes."""
+
+    def __init__(self, checkpoint: str, ds: LeRobotDataset, frames: list[dict]):
+        """Needs frames with a chunk_size-long `action` and its `action_is_pad`."""
+        self.policy, pre, self.post = load_checkpoint(checkpoint, {"device": "cpu"}, ds_meta=ds.meta)
+        self.policy.eval()
+        keys = [k for k in frames[0] if k.startswith("observation.")] + [ACTION]
+        n = self.policy.config.chunk_size
+        raw = {k: torch.stack([f[k] for f in frames]) for k in keys}
+        raw[ACTION] = raw[ACTION][:, :n]
+        self.is_pad = torch.stack([f["action_is_pad"][:n] for f in frames])
+        with torch.inference_mode():
+            self.batch = pre({**raw, "task": [f["task"] for f in frames]})
+            self.encoded = self.policy.model.encode_observation(self.batch, self.policy._images(self.batch))
+            self.guessed = self.policy.model.prior_logits(self.encoded[0]).argmax(-1)  # (N,)
+
+    def recorded_codes(self, sample: bool = False) -> torch.Tensor:
+        """(N,) codes of the recorded chunks: of the encoder's means, or (`sample`) of z_c drawn as in training."""
+        self.policy.action_encoder.train(sample)
+        with torch.inference_mode():
+            codes = self.policy.quantizer(self.policy.action_encoder(self.batch[ACTION], self.is_pad).z_c).indices
+        self.policy.action_encoder.eval()
+        return codes
+
+    def targets(self, codes: torch.Tensor, horizon: int) -> np.ndarray:
+        """(N, horizon, 7) arm targets decoded with the (N,) `codes`."""
+        with torch.inference_mode():
+            z_q = self.policy.quantizer.codes(codes)
+            latent = torch.cat([z_q, self.policy._style(self.batch, len(codes), encoded=None)], dim=-1)
+            chunk = self.post(self.policy.model.decode(*self.encoded, latent))
+        return chunk[:, :horizon, ARM].numpy()
+
+
+def recorded_code_targets(decoder: QILDecoder, horizon: int):
     """QIL decoding the code of each frame's recorded chunk instead of its prior head's guess: the best a
     perfect prior could do. Returns the (N, horizon, 7) arm targets, and the (N,) recorded chunks' codes and
-    prior head's guesses. Needs frames with a chunk_size-long `action` and its `action_is_pad`."""
-    policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu"}, ds_meta=ds.meta)
-    policy.eval()
-    keys = [k for k in frames[0] if k.startswith("observation.")] + [ACTION]
-    n = policy.config.chunk_size
-    raw = {k: torch.stack([f[k] for f in frames]) for k in keys}
-    raw[ACTION] = raw[ACTION][:, :n]
-    is_pad = torch.stack([f["action_is_pad"][:n] for f in frames])
-    with torch.inference_mode():
-        batch = pre({**raw, "task": [f["task"] for f in frames]})
-        encoder_out, encoder_pos = policy.model.encode_observation(batch, policy._images(batch))
-        recorded = policy.quantizer(policy.action_encoder(batch[ACTION], is_pad).z_c)
-        guessed = policy.model.prior_logits(encoder_out).argmax(-1)
-        latent = torch.cat([recorded.z_q, policy._style(batch, len(frames), encoded=None)], dim=-1)
-        chunk = post(policy.model.decode(encoder_out, encoder_pos, latent))
-    return chunk[:, :horizon, ARM].numpy(), recorded.indices.numpy(), guessed.numpy()
+    prior head's guesses."""
+    recorded = decoder.recorded_codes()
+    return decoder.targets(recorded, horizon), recorded.numpy(), decoder.guessed.numpy()
+
+
+def every_code_targets(decoder: QILDecoder, horizon: int, draws: int = 10, min_share: float = 0.01):
+    """{code: (N, horizon, 7) arm targets with that code for every frame} for each code that `draws` training
+    samples of z_c per frame pick at least `min_share` of the time, and the code the prior deploys most."""
+    torch.manual_seed(0)
+    drawn = torch.cat([decoder.recorded_codes(sample=True) for _ in range(draws)])
+    share = torch.bincount(drawn, minlength=decoder.policy.config.num_codes) / len(drawn)
+    codes = torch.nonzero(share >= min_share).flatten().tolist()
+    deployed = int(torch.bincount(decoder.guessed).argmax())
+    return {c: decoder.targets(torch.full_like(decoder.guessed, c), horizon) for c in codes}, deployed
 
 
 def held_state(frames: list[dict], horizon: int) -> np.ndarray:
@@ -121,6 +157,10 @@ def error_stats(errors: np.ndarray) -> dict[str, float]:
     }
 
 
+def _mm(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--name", required=True, help="suffix of the results files")
@@ -136,6 +176,11 @@ def main() -> None:
         action="store_true",
         help="also decode each QIL checkpoint with the code of the recorded chunk (a perfect prior's guess)",
     )
+    parser.add_argument(
+        "--every-code",
+        action="store_true",
+        help="also decode each QIL checkpoint with every code training draws: does the code change the targets?",
+    )
     args = parser.parse_args()
     datasets = [item.split("=", 1) for item in args.dataset]
     if args.heldout:
@@ -145,7 +190,7 @@ def main() -> None:
     checkpoints = [item.split("=", 1) for item in args.checkpoint]
     configs = {path: checkpoint_config(path) for _, path in checkpoints}
     steps = max(args.horizon, *(config["chunk_size"] for config in configs.values()))  # recorded actions per frame
-    rows, prior_codes = [], []
+    rows, prior_codes, code_spread = [], [], []
     for data_label, root in datasets:
         repo_id = f"local/{Path(root).name}"
         fps = LeRobotDatasetMetadata(repo_id, root=root).fps
@@ -154,12 +199,27 @@ def main() -> None:
         groups = {"all frames": np.ones(len(frames), bool), "placing": placing(args.task, ds, frames)}
         predictions = {"hold the state": held_state(frames, args.horizon)}
         codes = {}  # QIL checkpoint label -> (N,) recorded chunks' codes, (N,) its prior's guesses
+        groups = {group: mask for group, mask in groups.items() if mask.any()}
         for ckpt_label, path in checkpoints:
             predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
-            if args.recorded_code and configs[path]["type"] == "qil":
-                predicted, *codes[ckpt_label] = recorded_code_targets(path, ds, frames, args.horizon)
+            if configs[path]["type"] != "qil" or not (args.recorded_code or args.every_code):
+                continue
+            decoder = QILDecoder(path, ds, frames)
+            if args.recorded_code:
+                predicted, *codes[ckpt_label] = recorded_code_targets(decoder, args.horizon)
                 predictions[f"{ckpt_label}, recorded chunk's code"] = predicted
-        groups = {group: mask for group, mask in groups.items() if mask.any()}
+            if args.every_code:
+                per_code, deployed = every_code_targets(decoder, args.horizon)
+                for group, mask in groups.items():
+                    stats = {c: error_stats(grip_errors_mm(t, frames, ik)[mask]) for c, t in per_code.items()}
+                    medians = [s["horizontal_median_mm"] for s in stats.values()]
+                    labels = {"dataset": data_label, "checkpoint": ckpt_label, "frames": group, "n": int(mask.sum())}
+                    code_spread.append(
+                        labels
+                        | {"codes": len(stats), "deployed_code": deployed}
+                        | {"deployed_mm": stats[deployed]["horizontal_median_mm"] if deployed in stats else None}
+                        | {"min_mm": min(medians), "max_mm": max(medians)}
+                    )
         for ckpt_label, predicted in predictions.items():
             errors = grip_errors_mm(predicted, frames, ik)
             for group, mask in groups.items():
@@ -176,7 +236,9 @@ def main() -> None:
         **vars(args),
         "dataset": [f"{label}={Path(root).resolve().relative_to(HERE.parent)}" for label, root in datasets],
     }
-    out.with_suffix(".json").write_text(json.dumps({**payload, "rows": rows, "prior_codes": prior_codes}, indent=1))
+    out.with_suffix(".json").write_text(
+        json.dumps({**payload, "rows": rows, "prior_codes": prior_codes, "code_spread": code_spread}, indent=1)
+    )
     lines = [
         f"# Open-loop grip-site error of the first {args.horizon} predicted targets (mm): {args.task}",
         "",
@@ -200,6 +262,20 @@ def main() -> None:
                 f"| {r['dataset']} | {r['checkpoint']} | {r['frames']} | {r['n']} | {r['recorded_codes']} | "
                 f"{r['guessed_codes']} | {r['prior_hit_pct']:.0f} |"
                 for r in prior_codes
+            ),
+        ]
+    if code_spread:
+        lines += [
+            "",
+            "QIL decoded with each code training draws (the same code for every frame): the horizontal median",
+            "error with the code the prior deploys, and the smallest and largest over the drawn codes (mm):",
+            "",
+            "| dataset | checkpoint | frames | n | codes drawn | deployed code | deployed | best code | worst code |",
+            "|---|---|---|---|---|---|---|---|---|",
+            *(
+                f"| {r['dataset']} | {r['checkpoint']} | {r['frames']} | {r['n']} | {r['codes']} | "
+                f"{r['deployed_code']} | {_mm(r['deployed_mm'])} | {r['min_mm']:.1f} | {r['max_mm']:.1f} |"
+                for r in code_spread
             ),
         ]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
