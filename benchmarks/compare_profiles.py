@@ -15,7 +15,7 @@ import sys
 
 import matplotlib
 from profiles import PROFILES
-from report import SUBTASKS, per_seed_rate
+from report import SUBTASKS, first_subtask_done, per_seed_rate
 from run_benchmark import HERE, finished
 
 matplotlib.use("Agg")
@@ -35,7 +35,7 @@ def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
             evals = [r["eval"][mode] for r in results]
             episodes = [list(zip(e["success"], e["max_reward"], strict=True)) for e in evals]
             success = dict(zip(seeds, per_seed_rate(episodes, lambda e: e[0]), strict=True))
-            first = dict(zip(seeds, per_seed_rate(episodes, lambda e: e[1] >= 1), strict=True))
+            first = dict(zip(seeds, per_seed_rate(episodes, first_subtask_done), strict=True))
             out.append(
                 {
                     "profile": name,

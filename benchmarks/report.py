@@ -23,6 +23,14 @@ SUBTASKS = {
 }
 
 
+def first_subtask_done(episode: tuple) -> bool:
+    """An episode's (success, max_reward): max_reward counts the subtasks achieved (they stay achieved); the
+    last is the success itself (it ends the episode), so the one before it is read from the count without
+    it: a lid closed without the grasp counts as closed, not as grasped."""
+    success, max_reward = episode
+    return max_reward - success >= 1
+
+
 def per_seed_rate(runs: list[list], key) -> list[float]:
     """Each run's rate (in %) of a per-episode boolean (one run per training seed)."""
     return [100 * sum(map(key, r)) / len(r) for r in runs]
@@ -47,11 +55,8 @@ def aggregate(results: list[dict]) -> list[dict]:
     for (task, policy, mode), items in sorted(rows.items()):
         episodes = [list(zip(ev["success"], ev["max_reward"], strict=True)) for _, ev in items]
         success = _rate(episodes, lambda e: e[0])
-        # max_reward counts the subtasks achieved (they stay achieved); the last is the success itself (it
-        # ends the episode), so the one before it is read from the count without it: a lid closed without
-        # the grasp counts as closed, not as grasped
         first, last = SUBTASKS[task]
-        subtasks = {first: _rate(episodes, lambda e: e[1] - e[0] >= 1), last: success}
+        subtasks = {first: _rate(episodes, first_subtask_done), last: success}
         train = [r["train"] for r, _ in items]
         losses = [t["final_losses"] for t in train]
         # each seed's cost figures: the row shows their means, and QIL / ACT ratios pair the seeds both ran

@@ -147,10 +147,14 @@ def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp
     for profile, seed, successes in ((a, 2, 20), (a, 3, 30), (b, 2, 40)):
         run = bench.run_path(profile, "StackCubes-v0", "qil", seed)
         run.mkdir(parents=True)
-        (run / "result.json").write_text(json.dumps({**_result(seed, successes), "policy": "qil"}))
+        result = {**_result(seed, successes), "policy": "qil"}
+        if profile is b:  # its first episode stacked without the grasp judged: reward 1, like a grasp alone
+            result["eval"]["default"]["max_reward"][0] = 1
+        (run / "result.json").write_text(json.dumps(result))
 
     rows = compare.rows(["a", "b"], "StackCubes-v0", "qil")
     assert [(r["profile"], r["success_pct_per_seed"]) for r in rows] == [("a", {2: 40.0, 3: 60.0}), ("b", {2: 80.0})]
+    assert rows[1]["cube_grasped_pct_per_seed"] == {2: 98.0}  # as the report reads it: not grasped
     assert rows[0]["success_pct_std"] == pytest.approx(2**0.5 * 10)
     assert rows[1]["success_pct_std"] is None  # one seed: no spread claimed
     assert "prior_weight=1" in compare.markdown(rows, "StackCubes-v0", "qil")
