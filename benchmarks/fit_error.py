@@ -201,10 +201,11 @@ def main() -> None:
         codes = {}  # QIL checkpoint label -> (N,) recorded chunks' codes, (N,) its prior's guesses
         groups = {group: mask for group, mask in groups.items() if mask.any()}
         for ckpt_label, path in checkpoints:
-            predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
             if configs[path]["type"] != "qil" or not (args.recorded_code or args.every_code):
+                predictions[ckpt_label] = predicted_targets(path, ds, frames, args.horizon)
                 continue
-            decoder = QILDecoder(path, ds, frames)
+            decoder = QILDecoder(path, ds, frames)  # its prior's guess is what `predict_action_chunk` decodes
+            predictions[ckpt_label] = decoder.targets(decoder.guessed, args.horizon)
             if args.recorded_code:
                 predicted, *codes[ckpt_label] = recorded_code_targets(decoder, args.horizon)
                 predictions[f"{ckpt_label}, recorded chunk's code"] = predicted
