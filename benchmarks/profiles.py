@@ -231,6 +231,7 @@ PROFILES = {
     "cpu-demo-pw1": replace(_DEMO, name="cpu-demo-pw1", qil_args=_QIL, act_from="cpu-demo"),
     # 1.0 stacked 20 points more than 0.01 on all three seeds while fitting the demos less closely: does the
     # prior head's pull on the encoder act as a regulariser? If so, more of it should stack more again.
+    # Measured: 58, 74% against 1.0's 56, 86%, no more stacking (and a looser fit again).
     "cpu-demo-pw3": replace(
         _DEMO, name="cpu-demo-pw3", qil_args=(*_QIL_VQ, "--policy.prior_weight=3"), act_from="cpu-demo"
     ),
