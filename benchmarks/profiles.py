@@ -220,6 +220,7 @@ PROFILES = {
     # (0.01 is today's default with cameras.) ACT would get cpu-pixels' exact arguments: its run serves both.
     # Training seed 2 for both policies (`--seeds 2`; ACT's run goes to cpu-pixels' directory): the image
     # side of prior_weight's default rested on seed 1 alone.
+    # Measured: seed 2 gave QIL 72%, ACT 44% (seed 1: 56, 42%).
     "cpu-pixels-prior-weight": replace(
         _CPU_PIXELS,
         name="cpu-pixels-prior-weight",
