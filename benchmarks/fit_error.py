@@ -211,8 +211,9 @@ def main() -> None:
                 predictions[f"{ckpt_label}, recorded chunk's code"] = predicted
             if args.every_code:
                 per_code, deployed = every_code_targets(decoder, args.horizon)
+                errors = {c: grip_errors_mm(t, frames, ik) for c, t in per_code.items()}  # once per code
                 for group, mask in groups.items():
-                    stats = {c: error_stats(grip_errors_mm(t, frames, ik)[mask]) for c, t in per_code.items()}
+                    stats = {c: error_stats(e[mask]) for c, e in errors.items()}
                     medians = [s["horizontal_median_mm"] for s in stats.values()]
                     labels = {"dataset": data_label, "checkpoint": ckpt_label, "frames": group, "n": int(mask.sum())}
                     code_spread.append(
