@@ -4,7 +4,7 @@ Everything goes through the real command-line tools, into `outputs/demo/`:
 
     data/    30 StackCubes-v0 expert demonstrations (LeRobotDataset v3), written by lerobot-panda-record
     train/   the lerobot-train run (checkpoints, train_config.json); it evaluates in the sim at its end
-    eval/    lerobot-eval on the final checkpoint (temporally ensembled): eval_info.json and episode videos
+    eval/    lerobot-eval on the final checkpoint: eval_info.json and episode videos
     *.log    the full output of each tool
 
 Sized for a 2-core CPU with no GPU (about 15 minutes): state observations (joint state + object poses)
@@ -35,7 +35,11 @@ POLICY_ARGS = [
     "--policy.n_encoder_layers=2",
     "--policy.n_vae_encoder_layers=2",
     "--policy.chunk_size=20",
-    "--policy.n_action_steps=10",
+    # ACT's temporal ensembling: a new chunk every control step, overlapping chunks averaged. It does not
+    # change training; set here, the evaluation during training and lerobot-eval both deploy it (on this
+    # configuration it lifted the final success from 60% with 10 open-loop actions per chunk to 72%).
+    "--policy.n_action_steps=1",
+    "--policy.temporal_ensemble_coeff=0.01",
     "--policy.optimizer_lr=3e-4",
     "--policy.device=cpu",
     "--policy.push_to_hub=false",
@@ -116,10 +120,6 @@ def main() -> None:
     evaluate = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu"]
     evaluate += ["--env.type=panda", f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}"]
     evaluate += [f"--eval.n_episodes={args.eval_episodes}", "--eval.batch_size=2", "--seed=100000"]
-    # ACT's temporal ensembling: a new chunk every control step, overlapping chunks averaged. On this
-    # configuration's checkpoint at prior_weight=1.0 it lifted success from 60% (10 actions per chunk,
-    # open loop) to 72%.
-    evaluate += ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"]
     run([*evaluate, f"--output_dir={eval_dir}"], args.out / "eval.log")
 
     overall = json.loads((eval_dir / "eval_info.json").read_text())["overall"]
