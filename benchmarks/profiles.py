@@ -236,12 +236,6 @@ PROFILES = {
     "cpu-demo-pw3": replace(
         _DEMO, name="cpu-demo-pw3", qil_args=(*_QIL_VQ, "--policy.prior_weight=3"), act_from="cpu-demo"
     ),
-    # Both policies stack all 30 demo layouts and miss new ones (README, "Where StackCubes fails"): does
-    # Gaussian noise on the normalized state inputs in training (0.1 of each dimension's spread) over-fit
-    # the layouts less? Compared with `cpu-demo-pw1`, the same run without it.
-    "cpu-demo-noise": replace(
-        _DEMO, name="cpu-demo-noise", qil_args=(*_QIL, "--policy.observation_noise_std=0.1"), act_from="cpu-demo"
-    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

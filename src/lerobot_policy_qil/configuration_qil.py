@@ -75,11 +75,6 @@ class QILConfig(ACTConfig):
             (`cpu-pixels-prior-weight`, 56%). On the state model 1.0 did better: `make demo`'s configuration
             stacked 72, 56, 86% at 1.0 and 56, 40, 58% at 0.01 over training seeds 1000, 2, 3 (README,
             "`prior_weight` on the state model").
-        observation_noise_std: Standard deviation of Gaussian noise added to the normalized
-            `observation.state` and `observation.environment_state` in training forward passes (not at
-            validation or inference; images are left alone). In normalized units, so 0.1 is a tenth of the
-            dataset's spread of each dimension. A regulariser against fitting the demos' few layouts too
-            exactly; 0 (the default) turns it off.
         style: Optional style variable appended to `z_q` before decoding (Eq. 11).
             - "none": no style variable.
             - "task": a learned embedding of the dataset's task string, so one policy trains on several
@@ -138,9 +133,6 @@ class QILConfig(ACTConfig):
     latent_source: str = "prior"
     prior_weight: float | None = None
 
-    # Training-time input noise.
-    observation_noise_std: float = 0.0
-
     # Style variable (Eq. 11).
     style: str = "none"
     style_dim: int = 8
@@ -177,7 +169,6 @@ class QILConfig(ACTConfig):
             "prior_weight",
             "style_kl_weight",
             "dead_code_threshold",
-            "observation_noise_std",
         ):
             value = getattr(self, name)
             if value is None and name == "prior_weight":  # resolved in validate_features

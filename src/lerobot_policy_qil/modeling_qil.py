@@ -11,7 +11,7 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.act.modeling_act import ACTPolicy, ACTTemporalEnsembler
-from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot.utils.device_utils import resolve_safetensors_device
 from safetensors.torch import load_model
 from torch import Tensor
@@ -123,8 +123,6 @@ class QILPolicy(ACTPolicy):
         """
         check_observation(batch, self.config)
         check_finite(batch)
-        if self.training and self.config.observation_noise_std > 0:
-            batch = self._with_observation_noise(batch)
         actions, is_pad = batch[ACTION], batch["action_is_pad"]
         encoded = self.action_encoder(actions, is_pad)
         quantized = self.quantizer(encoded.z_c)  # z_q: (B, m)
@@ -156,14 +154,6 @@ class QILPolicy(ACTPolicy):
             loss = loss + self.config.style_kl_weight * style_kl
             loss_dict["style_kl_loss"] = style_kl.item()
         return loss, loss_dict
-
-    def _with_observation_noise(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        """A copy of `batch` with Gaussian noise on the normalized state vectors (the caller's is untouched)."""
-        noisy = dict(batch)
-        for key in (OBS_STATE, OBS_ENV_STATE):
-            if key in batch:
-                noisy[key] = batch[key] + self.config.observation_noise_std * torch.randn_like(batch[key])
-        return noisy
 
     def _images(self, batch: dict[str, Tensor]) -> list[Tensor]:
         """One (B, 3, H, W) tensor per configured camera, in config order."""

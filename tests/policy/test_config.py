@@ -52,7 +52,6 @@ def test_fsq_codebook_size_is_product_of_levels():
         ({"latent_source": "prior", "prior_weight": 0.0}, "`prior_weight` is 0"),
         ({"quantization_weight": -1.0}, "`quantization_weight` (-1.0) must be a finite number >= 0"),
         ({"kl_weight": float("nan")}, "`kl_weight`"),
-        ({"observation_noise_std": -0.1}, "`observation_noise_std` (-0.1) must be a finite number >= 0"),
         ({"ema_decay": 1.0}, "`ema_decay` (1.0) must be in (0, 1)"),
         ({"use_vae": False}, "`use_vae` must be True"),
         ({"style": "task", "style_dim": 0}, "`style_dim` (0) must be >= 1"),

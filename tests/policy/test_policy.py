@@ -226,23 +226,3 @@ def test_backbone_gets_its_own_learning_rate_group():
     assert sum(p.numel() for g in groups for p in g["params"]) == sum(
         p.numel() for p in policy.parameters() if p.requires_grad
     )
-
-
-def test_observation_noise_reaches_the_encoder_in_training_only():
-    torch.manual_seed(0)
-    policy = QILPolicy(tiny_config(observation_noise_std=0.3))
-    batch = random_batch(policy.config, batch_size=512)
-    original = {k: v.clone() for k, v in batch.items()}
-    seen = []
-    encode = policy.model.encode_observation
-    policy.model.encode_observation = lambda b, images: seen.append(b) or encode(b, images)
-
-    policy.train().forward(batch)
-    policy.eval().forward(batch)
-    for key in ("observation.state", "observation.environment_state"):
-        noise = seen[0][key] - original[key]
-        assert noise.std().item() == pytest.approx(0.3, rel=0.05)
-        assert abs(noise.mean().item()) < 0.02
-        assert torch.equal(seen[1][key], original[key])  # validation / inference see clean inputs
-        assert torch.equal(batch[key], original[key])  # the caller's batch is not modified
-    assert torch.equal(seen[0]["observation.images.top"], original["observation.images.top"])
