@@ -236,6 +236,14 @@ PROFILES = {
     "cpu-demo-pw3": replace(
         _DEMO, name="cpu-demo-pw3", qil_args=(*_QIL_VQ, "--policy.prior_weight=3"), act_from="cpu-demo"
     ),
+    # The issue asks whether the chunk size is why QIL falls short: `make demo`'s configuration with chunks of
+    # 40 actions (2 s at 20 Hz, the ACT paper's horizon) instead of 20, against `cpu-demo-pw1` (QIL only).
+    "cpu-demo-chunk40": replace(
+        _DEMO,
+        name="cpu-demo-chunk40",
+        shared_args=tuple("--policy.chunk_size=40" if a == "--policy.chunk_size=20" else a for a in _DEMO.shared_args),
+        qil_args=_QIL,
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
