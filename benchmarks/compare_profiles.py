@@ -4,7 +4,8 @@
         --profiles cpu-demo cpu-demo-pw1
 
 Reads the finished runs (`runs/<profile>/<task>/<policy>_seed*/result.json`) of each profile, nothing is
-trained. Writes `results/compare_<name>.{json,md,png}`: each profile's QIL arguments, each latent mode's
+trained. Writes `results/compare_<name>.{json,md,png}`: each profile's QIL arguments (with any shared argument
+that differs from the first profile's), each latent mode's
 success per training seed, their mean and std, and a plot with one dot per seed.
 """
 
@@ -25,8 +26,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
     """One row per (profile, latent mode) with each finished seed's success and first-subtask rate (%)."""
     out = []
+    base = PROFILES[profiles[0]].shared_args
     for name in profiles:
         profile = PROFILES[name]
+        args = [*(profile.qil_args if policy == "qil" else ()), *(a for a in profile.shared_args if a not in base)]
         results = [r for s in profile.train_seeds if (r := finished(profile, task, policy, s))]
         if not results:
             sys.exit(f"profile {name!r} has no finished {policy} run on {task}")
@@ -39,7 +42,7 @@ def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
             out.append(
                 {
                     "profile": name,
-                    "qil_args": list(profile.qil_args) if policy == "qil" else [],
+                    "args": args,
                     "mode": mode,
                     "success_pct_per_seed": success,
                     f"{SUBTASKS[task][0]}_pct_per_seed": first,
@@ -55,14 +58,14 @@ def markdown(table: list[dict], task: str, policy: str) -> str:
     lines = [
         f"### {policy.upper()} on {task}: success per training seed",
         "",
-        f"| profile | {policy} arguments | latent | success % per seed | mean ± std | {first} % per seed |",
+        f"| profile | arguments | latent | success % per seed | mean ± std | {first} % per seed |",
         "|---|---|---|---|---|---|",
     ]
     for row in table:
         seeds = ", ".join(f"{s}: {v:.0f}" for s, v in row["success_pct_per_seed"].items())
         grasped = ", ".join(f"{v:.0f}" for v in row[f"{first}_pct_per_seed"].values())
         std = "" if row["success_pct_std"] is None else f" ± {row['success_pct_std']:.0f}"
-        args = " ".join(a.removeprefix("--policy.") for a in row["qil_args"]) or "-"
+        args = " ".join(a.removeprefix("--policy.") for a in row["args"]) or "-"
         mean = f"{row['success_pct_mean']:.0f}{std}"
         lines.append(f"| `{row['profile']}` | {args} | {row['mode']} | {seeds} | {mean} | {grasped} |")
     return "\n".join(lines) + "\n"

@@ -141,7 +141,9 @@ def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp
     bench, compare = import_module("run_benchmark"), import_module("compare_profiles")
     monkeypatch.setattr(bench, "HERE", tmp_path)
     a = replace(bench.PROFILES["cpu-demo"], name="a", train_seeds=(2, 3))
-    b = replace(a, name="b", qil_args=("--policy.prior_weight=1",))
+    b = replace(
+        a, name="b", qil_args=("--policy.prior_weight=1",), shared_args=(*a.shared_args, "--policy.chunk_size=40")
+    )
     for profile in (a, b):
         monkeypatch.setitem(compare.PROFILES, profile.name, profile)
     for profile, seed, successes in ((a, 2, 20), (a, 3, 30), (b, 2, 40)):
@@ -157,4 +159,6 @@ def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp
     assert rows[1]["cube_grasped_pct_per_seed"] == {2: 98.0}  # as the report reads it: not grasped
     assert rows[0]["success_pct_std"] == pytest.approx(2**0.5 * 10)
     assert rows[1]["success_pct_std"] is None  # one seed: no spread claimed
-    assert "prior_weight=1" in compare.markdown(rows, "StackCubes-v0", "qil")
+    lines = compare.markdown(rows, "StackCubes-v0", "qil").splitlines()
+    assert "prior_weight=1 chunk_size=40 |" in lines[-1]  # b's own arguments and the shared one it changes
+    assert "chunk_size" not in lines[-2]
