@@ -238,6 +238,7 @@ PROFILES = {
     ),
     # The issue asks whether the chunk size is why QIL falls short: `make demo`'s configuration with chunks of
     # 40 actions (2 s at 20 Hz, the ACT paper's horizon) instead of 20, against `cpu-demo-pw1` (QIL only).
+    # Measured: 70, 42% against 56, 86% (seeds 2, 3), at 1.4x the step time: no gain, 20 stays.
     "cpu-demo-chunk40": replace(
         _DEMO,
         name="cpu-demo-chunk40",
