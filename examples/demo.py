@@ -8,8 +8,8 @@ Everything goes through the real command-line tools, into `outputs/demo/`:
     *.log    the full output of each tool
 
 Sized for a 2-core CPU with no GPU (15-20 minutes on this project's machine): state observations (joint
-state + object poses) and a small transformer. Rerunning resumes or skips whatever is already complete. The full-size,
-image-based configuration is in the README ("Full-size configuration").
+state + object poses) and a small transformer. Rerunning resumes or skips whatever is already complete.
+The full-size, image-based configuration is in the README ("Full-size configuration").
 """
 
 import argparse
