@@ -245,6 +245,11 @@ PROFILES = {
         shared_args=tuple("--policy.chunk_size=40" if a == "--policy.chunk_size=20" else a for a in _DEMO.shared_args),
         qil_args=_QIL,
     ),
+    # The training seed alone moves this configuration by ~30 points: would deploying an exponential moving
+    # average of the weights (over about the last 300-500 of the 3000 steps) steady it? Against `cpu-demo-pw1`.
+    "cpu-demo-ema": replace(
+        _DEMO, name="cpu-demo-ema", qil_args=(*_QIL, "--policy.weight_average_decay=0.998"), act_from="cpu-demo"
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
