@@ -38,7 +38,8 @@ def test_average_follows_the_ramped_decay():
 def test_eval_deploys_the_average_and_train_restores_the_trained_weights():
     policy, optimizer = trained_policy(decay=0.9)
     trained = {k: v.detach().clone() for k, v in policy.named_parameters()}
-    averaged = {k: v.clone() for k, v in zip(policy.weight_average.names, policy.weight_average.averages(), strict=True)}
+    average = policy.weight_average
+    averaged = {k: v.clone() for k, v in zip(average.names, average.averages(), strict=True)}
     head = "model.action_head.weight"
     assert not torch.equal(trained[head], averaged[head])
 
