@@ -124,6 +124,14 @@ _DEMO = replace(
     qil_args=(*_QIL_VQ, "--policy.prior_weight=0.01"),
 )
 
+
+def _replace_arg(args: tuple[str, ...], old: str, new: str) -> tuple[str, ...]:
+    """`args` with `old` replaced by `new`; a profile must not silently keep `old`'s value."""
+    if old not in args:
+        raise ValueError(f"{old} is not among {args}")
+    return tuple(new if a == old else a for a in args)
+
+
 PROFILES = {
     "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
@@ -242,7 +250,7 @@ PROFILES = {
     "cpu-demo-chunk40": replace(
         _DEMO,
         name="cpu-demo-chunk40",
-        shared_args=tuple("--policy.chunk_size=40" if a == "--policy.chunk_size=20" else a for a in _DEMO.shared_args),
+        shared_args=_replace_arg(_DEMO.shared_args, "--policy.chunk_size=20", "--policy.chunk_size=40"),
         qil_args=_QIL,
     ),
     # The training seed alone moves this configuration by ~30 points: would deploying an exponential moving

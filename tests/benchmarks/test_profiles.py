@@ -1,0 +1,22 @@
+"""Benchmark profiles derived from others change exactly the argument they name."""
+
+import sys
+from importlib import import_module
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
+
+
+def test_a_derived_profile_changes_the_argument_it_names_and_nothing_else():
+    profiles = import_module("profiles")
+    base, derived = profiles.PROFILES["cpu-demo"].shared_args, profiles.PROFILES["cpu-demo-chunk40"].shared_args
+    assert [a for a in derived if a not in base] == ["--policy.chunk_size=40"]
+    assert [a for a in base if a not in derived] == ["--policy.chunk_size=20"]
+
+
+def test_replacing_an_argument_the_profile_lacks_is_refused():
+    profiles = import_module("profiles")
+    with pytest.raises(ValueError, match="chunk_size=30"):
+        profiles._replace_arg(("--steps=10",), "--policy.chunk_size=30", "--policy.chunk_size=40")
