@@ -253,11 +253,6 @@ PROFILES = {
         shared_args=_replace_arg(_DEMO.shared_args, "--policy.chunk_size=20", "--policy.chunk_size=40"),
         qil_args=_QIL,
     ),
-    # The training seed alone moves this configuration by ~30 points: would deploying an exponential moving
-    # average of the weights (over about the last 300-500 of the 3000 steps) steady it? Against `cpu-demo-pw1`.
-    "cpu-demo-ema": replace(
-        _DEMO, name="cpu-demo-ema", qil_args=(*_QIL, "--policy.weight_average_decay=0.998"), act_from="cpu-demo"
-    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

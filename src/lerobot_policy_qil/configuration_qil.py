@@ -86,12 +86,6 @@ class QILConfig(ACTConfig):
         style_kl_weight: Weight of the style latent's KL term (only for `style="latent"`).
         tasks: Task strings known to `style="task"`, in embedding order. Left empty, it is filled from the
             training dataset's metadata when the policy is built, then saved with the checkpoint.
-        weight_average_decay: Decay of an exponential moving average of every weight, updated after each
-            optimizer step (lerobot-train calls the policy's `update()`) and used whenever the policy is in
-            eval mode: in lerobot-eval, in the evaluation during training and for the validation loss.
-            Training itself goes on from the raw weights. 0 turns it off; d > 0 averages over roughly the last
-            1 / (1 - d) steps (fewer early on: the decay ramps up as (1 + t) / (10 + t)). The average is
-            saved in the checkpoint, so resuming keeps it.
 
     Defaults that depart from `ACTConfig`: `pretrained_backbone_weights` is None so a fresh offline machine
     can train (ImageNet weights are a download). To use them where torchvision has them cached, pass
@@ -145,9 +139,6 @@ class QILConfig(ACTConfig):
     style_kl_weight: float = 10.0
     tasks: list[str] = field(default_factory=list)
 
-    # Weights deployed.
-    weight_average_decay: float = 0.0
-
     def __post_init__(self):
         super().__post_init__()
         _check_choice("quantizer", self.quantizer, QUANTIZERS)
@@ -172,8 +163,6 @@ class QILConfig(ACTConfig):
             raise ValueError(f"`codebook_size` ({self.codebook_size}) must be >= 2.")
         if not 0.0 < self.ema_decay < 1.0:
             raise ValueError(f"`ema_decay` ({self.ema_decay}) must be in (0, 1).")
-        if not 0.0 <= self.weight_average_decay < 1.0:
-            raise ValueError(f"`weight_average_decay` ({self.weight_average_decay}) must be in [0, 1); 0 turns it off.")
         for name in (
             "quantization_weight",
             "kl_weight",

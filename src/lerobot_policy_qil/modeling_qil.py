@@ -24,7 +24,6 @@ from .configuration_qil import QILConfig
 from .input_checks import check_finite, check_observation
 from .quantizer import ChunkQuantizer
 from .transformer import QILTransformer
-from .weight_average import WeightAverage
 
 TASK = "task"
 
@@ -52,9 +51,6 @@ class QILPolicy(ACTPolicy):
         if config.temporal_ensemble_coeff is not None:
             self.temporal_ensembler = ACTTemporalEnsembler(config.temporal_ensemble_coeff, config.chunk_size)
         self._history = ActionHistory(config.chunk_size)
-        self.weight_average = None
-        if config.weight_average_decay > 0:  # parameters only: buffers (an EMA codebook) are averages already
-            self.weight_average = WeightAverage(dict(self.named_parameters()), config.weight_average_decay)
         self.reset()
 
     @classmethod
@@ -77,18 +73,6 @@ class QILPolicy(ACTPolicy):
             raise ValueError(f"`{model_file}` does not fit this QIL architecture: {e}") from e
         check_state_dict_keys(missing, unexpected, model_file)
         return model
-
-    def update(self) -> None:
-        """Called by lerobot-train after every optimizer step: one step of the weight average, if enabled."""
-        if self.weight_average is not None:
-            self.weight_average.update(dict(self.named_parameters()))
-
-    def train(self, mode: bool = True) -> "QILPolicy":
-        """As `nn.Module.train`; with a weight average, eval mode runs on the averaged weights."""
-        super().train(mode)
-        if self.weight_average is not None:
-            self.weight_average.place(dict(self.named_parameters()), averaged=not mode)
-        return self
 
     def reset(self):
         """Call whenever the environment is reset: clears the action queue and the action history."""

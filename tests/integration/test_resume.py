@@ -1,6 +1,5 @@
 """A QIL run killed after a checkpoint resumes with `--resume=true` and ends where an uninterrupted run
-with the same seed ends: same losses, same weights and weight average, same EMA codebook statistics, same
-optimizer state.
+with the same seed ends: same losses, same weights, same EMA codebook statistics, same optimizer state.
 
 Batches are the whole tiny dataset (96 frames), dropout is 0 and so is `kl_weight` (with the default 10
 the encoder samples z_c, and the draws after a resume do not line up with the uninterrupted run's: the
@@ -33,7 +32,6 @@ def train_args(root, out):
         "--policy.quantizer=ema",
         "--policy.dropout=0",
         "--policy.kl_weight=0",
-        "--policy.weight_average_decay=0.9",
         "--dataset.repo_id=local/qil_tiny",
         f"--dataset.root={root}",
         f"--output_dir={out}",
@@ -107,9 +105,6 @@ def test_resumed_weights_codebook_and_optimizer_match(runs):
     assert full.keys() == resumed.keys()
     ema_keys = [k for k in full if k.startswith("quantizer.vq._codebook.")]
     assert {"quantizer.vq._codebook.embed", "quantizer.vq._codebook.cluster_size"} <= set(ema_keys)
-    # lerobot-train called `update()` after each of the 12 steps, resumed or not, and the average is its own
-    assert full["weight_average.steps"].item() == resumed["weight_average.steps"].item() == 12
-    assert not torch.equal(full["weight_average.model__action_head__weight"], full["model.action_head.weight"])
     for key in full:
         torch.testing.assert_close(resumed[key], full[key], atol=1e-4, rtol=1e-4, msg=key)
     full_opt = load_file(full_dir / "training_state/optimizer_state.safetensors")
