@@ -253,6 +253,11 @@ PROFILES = {
         shared_args=_replace_arg(_DEMO.shared_args, "--policy.chunk_size=20", "--policy.chunk_size=40"),
         qil_args=_QIL,
     ),
+    # On the 30 demo layouts the policy stacks 30 / 30 and on unseen ones it misplaces the cube by 1-3 cm
+    # (benchmarks/README, "Where StackCubes fails"): more regularisation, 3x ACT's dropout? Against `cpu-demo-pw1`.
+    "cpu-demo-dropout": replace(
+        _DEMO, name="cpu-demo-dropout", qil_args=(*_QIL, "--policy.dropout=0.3"), act_from="cpu-demo"
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
