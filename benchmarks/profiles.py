@@ -255,6 +255,7 @@ PROFILES = {
     ),
     # On the 30 demo layouts the policy stacks 30 / 30 and on unseen ones it misplaces the cube by 1-3 cm
     # (benchmarks/README, "Where StackCubes fails"): more regularisation, 3x ACT's dropout? Against `cpu-demo-pw1`.
+    # Measured on seed 2: 12% stacked, cube grasped 72% (56 / 94% at 0.1); seed 3 was not run.
     "cpu-demo-dropout": replace(
         _DEMO, name="cpu-demo-dropout", qil_args=(*_QIL, "--policy.dropout=0.3"), act_from="cpu-demo"
     ),
