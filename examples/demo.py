@@ -41,6 +41,9 @@ POLICY_ARGS = [
     "--policy.n_action_steps=1",
     "--policy.temporal_ensemble_coeff=0.01",
     "--policy.optimizer_lr=3e-4",
+    # No dropout (ACT's default is 0.1): on this configuration 0 stacked 88 and 90% on training seeds 2 and 3
+    # against 56 and 86% at 0.1 (0.3: 12%); benchmarks/README, "Regularisation".
+    "--policy.dropout=0",
     "--policy.device=cpu",
     "--policy.push_to_hub=false",
 ]
