@@ -260,6 +260,7 @@ PROFILES = {
         _DEMO, name="cpu-demo-dropout", qil_args=(*_QIL, "--policy.dropout=0.3"), act_from="cpu-demo"
     ),
     # 0.3 stacked 12% on seed 2 (56% at 0.1): does less than ACT's 0.1 place more precisely?
+    # Measured: 88, 90% (seeds 2, 3) against 56, 86%; `make demo` now trains with dropout 0.
     "cpu-demo-dropout0": replace(
         _DEMO, name="cpu-demo-dropout0", qil_args=(*_QIL, "--policy.dropout=0"), act_from="cpu-demo"
     ),
