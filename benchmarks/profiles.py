@@ -264,6 +264,13 @@ PROFILES = {
     "cpu-demo-dropout0": replace(
         _DEMO, name="cpu-demo-dropout0", qil_args=(*_QIL, "--policy.dropout=0"), act_from="cpu-demo"
     ),
+    # Both policies without dropout (ACT first: `--policies act`), so QIL's 89% at 0 has a like-for-like ACT.
+    "cpu-demo-nodropout": replace(
+        _DEMO,
+        name="cpu-demo-nodropout",
+        shared_args=_replace_arg(_DEMO.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
+        qil_args=_QIL,
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
