@@ -132,6 +132,11 @@ def _replace_arg(args: tuple[str, ...], old: str, new: str) -> tuple[str, ...]:
     return tuple(new if a == old else a for a in args)
 
 
+def _demo_variant(name: str, old: str, new: str) -> Profile:
+    """`make demo`'s configuration for both policies with one shared argument changed, QIL at prior_weight 1."""
+    return replace(_DEMO, name=name, shared_args=_replace_arg(_DEMO.shared_args, old, new), qil_args=_QIL)
+
+
 PROFILES = {
     "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
@@ -247,12 +252,7 @@ PROFILES = {
     # The issue asks whether the chunk size is why QIL falls short: `make demo`'s configuration with chunks of
     # 40 actions (2 s at 20 Hz, the ACT paper's horizon) instead of 20, against `cpu-demo-pw1` (QIL only).
     # Measured: 70, 42% against 56, 86% (seeds 2, 3), at 1.4x the step time: no gain, 20 stays.
-    "cpu-demo-chunk40": replace(
-        _DEMO,
-        name="cpu-demo-chunk40",
-        shared_args=_replace_arg(_DEMO.shared_args, "--policy.chunk_size=20", "--policy.chunk_size=40"),
-        qil_args=_QIL,
-    ),
+    "cpu-demo-chunk40": _demo_variant("cpu-demo-chunk40", "--policy.chunk_size=20", "--policy.chunk_size=40"),
     # On the 30 demo layouts the policy stacks 30 / 30 and on unseen ones it misplaces the cube by 1-3 cm
     # (benchmarks/README, "Where StackCubes fails"): more regularisation, 3x ACT's dropout? Against `cpu-demo-pw1`.
     # Measured on seed 2: 12% stacked, cube grasped 72% (56 / 94% at 0.1); seed 3 was not run.
@@ -265,12 +265,7 @@ PROFILES = {
         _DEMO, name="cpu-demo-dropout0", qil_args=(*_QIL, "--policy.dropout=0"), act_from="cpu-demo"
     ),
     # Both policies without dropout (ACT first: `--policies act`), so QIL's 89% at 0 has a like-for-like ACT.
-    "cpu-demo-nodropout": replace(
-        _DEMO,
-        name="cpu-demo-nodropout",
-        shared_args=_replace_arg(_DEMO.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
-        qil_args=_QIL,
-    ),
+    "cpu-demo-nodropout": _demo_variant("cpu-demo-nodropout", "--policy.dropout=0.1", "--policy.dropout=0"),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
