@@ -266,6 +266,14 @@ PROFILES = {
     ),
     # Both policies without dropout (ACT first: `--policies act`), so QIL's 89% at 0 has a like-for-like ACT.
     "cpu-demo-nodropout": _demo_variant("cpu-demo-nodropout", "--policy.dropout=0.1", "--policy.dropout=0"),
+    # Dropout 0 on the `cpu` profile's weakest task, both policies, training seed 1 (the `cpu` run: QIL 22%,
+    # ACT 26%): RingInsertion also fails on placement, where dropout 0 lifted `make demo`'s StackCubes.
+    "cpu-ring-nodropout": replace(
+        _CPU,
+        name="cpu-ring-nodropout",
+        tasks=("RingInsertion-v0",),
+        shared_args=_replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
