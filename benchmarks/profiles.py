@@ -268,10 +268,19 @@ PROFILES = {
     "cpu-demo-nodropout": _demo_variant("cpu-demo-nodropout", "--policy.dropout=0.1", "--policy.dropout=0"),
     # Dropout 0 on the `cpu` profile's weakest task, both policies, training seed 1 (the `cpu` run: QIL 22%,
     # ACT 26%): RingInsertion also fails on placement, where dropout 0 lifted `make demo`'s StackCubes.
+    # Measured: QIL 12%, ACT 16%: worse for both (benchmarks/README, "Regularisation").
     "cpu-ring-nodropout": replace(
         _CPU,
         name="cpu-ring-nodropout",
         tasks=("RingInsertion-v0",),
+        shared_args=_replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
+    ),
+    # The same for StackCubes, where dropout 0 lifted `make demo`'s 3000-step configuration for both
+    # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
+    "cpu-stack-nodropout": replace(
+        _CPU,
+        name="cpu-stack-nodropout",
+        tasks=("StackCubes-v0",),
         shared_args=_replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
     ),
     "gpu": Profile(
