@@ -137,6 +137,12 @@ def _demo_variant(name: str, old: str, new: str) -> Profile:
     return replace(_DEMO, name=name, shared_args=_replace_arg(_DEMO.shared_args, old, new), qil_args=_QIL)
 
 
+def _cpu_without_dropout(name: str, task: str) -> Profile:
+    """The `cpu` profile's `task` (training seed 1) with dropout 0 for both policies."""
+    shared = _replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0")
+    return replace(_CPU, name=name, tasks=(task,), shared_args=shared)
+
+
 PROFILES = {
     "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
@@ -269,20 +275,10 @@ PROFILES = {
     # Dropout 0 on the `cpu` profile's weakest task, both policies, training seed 1 (the `cpu` run: QIL 22%,
     # ACT 26%): RingInsertion also fails on placement, where dropout 0 lifted `make demo`'s StackCubes.
     # Measured: QIL 12%, ACT 16%: worse for both (benchmarks/README, "Regularisation").
-    "cpu-ring-nodropout": replace(
-        _CPU,
-        name="cpu-ring-nodropout",
-        tasks=("RingInsertion-v0",),
-        shared_args=_replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
-    ),
+    "cpu-ring-nodropout": _cpu_without_dropout("cpu-ring-nodropout", "RingInsertion-v0"),
     # The same for StackCubes, where dropout 0 lifted `make demo`'s 3000-step configuration for both
     # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
-    "cpu-stack-nodropout": replace(
-        _CPU,
-        name="cpu-stack-nodropout",
-        tasks=("StackCubes-v0",),
-        shared_args=_replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0"),
-    ),
+    "cpu-stack-nodropout": _cpu_without_dropout("cpu-stack-nodropout", "StackCubes-v0"),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
