@@ -278,6 +278,7 @@ PROFILES = {
     "cpu-ring-nodropout": _cpu_without_dropout("cpu-ring-nodropout", "RingInsertion-v0"),
     # The same for StackCubes, where dropout 0 lifted `make demo`'s 3000-step configuration for both
     # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
+    # Measured (QIL, seed 1): 80% against 82% at 0.1: no.
     "cpu-stack-nodropout": _cpu_without_dropout("cpu-stack-nodropout", "StackCubes-v0"),
     "gpu": Profile(
         name="gpu",
