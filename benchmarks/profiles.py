@@ -132,15 +132,12 @@ def _replace_arg(args: tuple[str, ...], old: str, new: str) -> tuple[str, ...]:
     return tuple(new if a == old else a for a in args)
 
 
-def _demo_variant(name: str, old: str, new: str) -> Profile:
-    """`make demo`'s configuration for both policies with one shared argument changed, QIL at prior_weight 1."""
-    return replace(_DEMO, name=name, shared_args=_replace_arg(_DEMO.shared_args, old, new), qil_args=_QIL)
+def _with_shared_arg(base: Profile, old: str, new: str, **fields) -> Profile:
+    """`base` with one argument of both policies swapped (`old` for `new`) and `fields` replaced."""
+    return replace(base, shared_args=_replace_arg(base.shared_args, old, new), **fields)
 
 
-def _cpu_without_dropout(name: str, task: str) -> Profile:
-    """The `cpu` profile's `task` (training seed 1) with dropout 0 for both policies."""
-    shared = _replace_arg(_CPU.shared_args, "--policy.dropout=0.1", "--policy.dropout=0")
-    return replace(_CPU, name=name, tasks=(task,), shared_args=shared)
+_NO_DROPOUT = ("--policy.dropout=0.1", "--policy.dropout=0")  # (old, new) for _with_shared_arg: ACT's dropout off
 
 
 PROFILES = {
@@ -258,7 +255,9 @@ PROFILES = {
     # The issue asks whether the chunk size is why QIL falls short: `make demo`'s configuration with chunks of
     # 40 actions (2 s at 20 Hz, the ACT paper's horizon) instead of 20, against `cpu-demo-pw1` (QIL only).
     # Measured: 70, 42% against 56, 86% (seeds 2, 3), at 1.4x the step time: no gain, 20 stays.
-    "cpu-demo-chunk40": _demo_variant("cpu-demo-chunk40", "--policy.chunk_size=20", "--policy.chunk_size=40"),
+    "cpu-demo-chunk40": _with_shared_arg(
+        _DEMO, "--policy.chunk_size=20", "--policy.chunk_size=40", name="cpu-demo-chunk40", qil_args=_QIL
+    ),
     # On the 30 demo layouts the policy stacks 30 / 30 and on unseen ones it misplaces the cube by 1-3 cm
     # (benchmarks/README, "Where StackCubes fails"): more regularisation, 3x ACT's dropout? Against `cpu-demo-pw1`.
     # Measured on seed 2: 12% stacked, cube grasped 72% (56 / 94% at 0.1); seed 3 was not run.
@@ -271,15 +270,15 @@ PROFILES = {
         _DEMO, name="cpu-demo-dropout0", qil_args=(*_QIL, "--policy.dropout=0"), act_from="cpu-demo"
     ),
     # Both policies without dropout (ACT first: `--policies act`), so QIL's 89% at 0 has a like-for-like ACT.
-    "cpu-demo-nodropout": _demo_variant("cpu-demo-nodropout", "--policy.dropout=0.1", "--policy.dropout=0"),
+    "cpu-demo-nodropout": _with_shared_arg(_DEMO, *_NO_DROPOUT, name="cpu-demo-nodropout", qil_args=_QIL),
     # Dropout 0 on the `cpu` profile's weakest task, both policies, training seed 1 (the `cpu` run: QIL 22%,
     # ACT 26%): RingInsertion also fails on placement, where dropout 0 lifted `make demo`'s StackCubes.
     # Measured: QIL 12%, ACT 16%: worse for both (benchmarks/README, "Regularisation").
-    "cpu-ring-nodropout": _cpu_without_dropout("cpu-ring-nodropout", "RingInsertion-v0"),
+    "cpu-ring-nodropout": _with_shared_arg(_CPU, *_NO_DROPOUT, name="cpu-ring-nodropout", tasks=("RingInsertion-v0",)),
     # The same for StackCubes, where dropout 0 lifted `make demo`'s 3000-step configuration for both
     # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
     # Measured (QIL, seed 1): 80% against 82% at 0.1: no.
-    "cpu-stack-nodropout": _cpu_without_dropout("cpu-stack-nodropout", "StackCubes-v0"),
+    "cpu-stack-nodropout": _with_shared_arg(_CPU, *_NO_DROPOUT, name="cpu-stack-nodropout", tasks=("StackCubes-v0",)),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
