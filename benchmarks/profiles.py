@@ -15,7 +15,7 @@ class Profile:
     name: str
     tasks: tuple[str, ...]
     obs_type: str  # the panda env's obs_type for recording and evaluation
-    shared_args: tuple[str, ...]  # --policy.* fields given to both policies
+    shared_args: tuple[str, ...]  # lerobot-train arguments given to both policies (--policy.* fields, mostly)
     qil_args: tuple[str, ...]
     steps: int
     batch_size: int
@@ -138,6 +138,16 @@ def _with_shared_arg(base: Profile, old: str, new: str, **fields) -> Profile:
 
 
 _NO_DROPOUT = ("--policy.dropout=0.1", "--policy.dropout=0")  # (old, new) for _with_shared_arg: ACT's dropout off
+# ACT's preset optimizer (AdamW, lr 3e-4 here, weight decay 1e-4, clip 10) with LeRobot's cosine decay to 0
+# after 100 warm-up steps in place of its constant rate.
+_COSINE = (
+    "--use_policy_training_preset=false",
+    "--optimizer.type=adamw",
+    "--optimizer.lr=3e-4",
+    "--optimizer.weight_decay=1e-4",
+    "--scheduler.type=cosine_annealing_with_warmup",
+    "--scheduler.num_warmup_steps=100",
+)
 
 
 PROFILES = {
@@ -279,6 +289,12 @@ PROFILES = {
     # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
     # Measured (QIL, seed 1): 80% against 82% at 0.1: no.
     "cpu-stack-nodropout": _with_shared_arg(_CPU, *_NO_DROPOUT, name="cpu-stack-nodropout", tasks=("StackCubes-v0",)),
+    # A decaying learning rate on RingInsertion, both policies, training seed 1 (the `cpu` run: QIL 22%, ACT
+    # 26%). At the constant rate QIL's 4000-step checkpoint inserted 32% and its 12000-step one 22%
+    # (`cpu-4k-ring`): do smaller late steps keep what the early ones found?
+    "cpu-ring-cosine": replace(
+        _CPU, name="cpu-ring-cosine", tasks=("RingInsertion-v0",), shared_args=(*_CPU.shared_args, *_COSINE)
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),
