@@ -292,6 +292,7 @@ PROFILES = {
     # A decaying learning rate on RingInsertion, both policies, training seed 1 (the `cpu` run: QIL 22%, ACT
     # 26%). At the constant rate QIL's 4000-step checkpoint inserted 32% and its 12000-step one 22%
     # (`cpu-4k-ring`): do smaller late steps keep what the early ones found?
+    # Measured: QIL 20 / 22% (prior / recent_actions), ACT 26%: no change (benchmarks/README).
     "cpu-ring-cosine": replace(
         _CPU, name="cpu-ring-cosine", tasks=("RingInsertion-v0",), shared_args=(*_CPU.shared_args, *_COSINE)
     ),
