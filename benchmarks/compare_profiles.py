@@ -6,7 +6,9 @@
 Reads the finished runs (`runs/<profile>/<task>/<policy>_seed*/result.json`) of each profile, nothing is
 trained. Writes `results/compare_<name>.{json,md,png}`: each profile's QIL arguments (with any shared argument
 that differs from the first profile's), each latent mode's
-success per training seed, their mean and std, and a plot with one dot per seed.
+success per training seed, their mean and std, the episodes each later profile's run succeeds on alone
+and the first profile's run alone (same training seed and latent mode, or the first profile's first mode;
+exact McNemar p), and a plot with one dot per seed.
 """
 
 import argparse
@@ -16,7 +18,7 @@ import sys
 
 import matplotlib
 from profiles import PROFILES
-from report import SUBTASKS, first_subtask_done, per_seed_rate
+from report import SUBTASKS, discordant, first_subtask_done, per_seed_rate
 from run_benchmark import HERE, finished
 
 matplotlib.use("Agg")
@@ -24,8 +26,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
-    """One row per (profile, latent mode) with each finished seed's success and first-subtask rate (%)."""
-    out = []
+    """One row per (profile, latent mode) with each finished seed's success and first-subtask rate (%), and
+    per seed shared with the first profile, the episodes only it / only the first profile succeeds on."""
+    out, episodes_of = [], {}
     base = PROFILES[profiles[0]].shared_args
     for name in profiles:
         profile = PROFILES[name]
@@ -39,6 +42,12 @@ def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
             episodes = [list(zip(e["success"], e["max_reward"], strict=True)) for e in evals]
             success = dict(zip(seeds, per_seed_rate(episodes, lambda e: e[0]), strict=True))
             first = dict(zip(seeds, per_seed_rate(episodes, first_subtask_done), strict=True))
+            episodes_of[name, mode] = {seed: e["success"] for seed, e in zip(seeds, evals, strict=True)}
+            base_mode = mode if (profiles[0], mode) in episodes_of else next(iter(episodes_of))[1]
+            base_episodes = episodes_of[profiles[0], base_mode]
+            paired = {
+                s: discordant(e, base_episodes[s]) for s, e in episodes_of[name, mode].items() if s in base_episodes
+            }
             out.append(
                 {
                     "profile": name,
@@ -48,6 +57,7 @@ def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
                     f"{SUBTASKS[task][0]}_pct_per_seed": first,
                     "success_pct_mean": statistics.mean(success.values()),
                     "success_pct_std": statistics.stdev(success.values()) if len(success) > 1 else None,
+                    "only_here_only_first_p_per_seed": {} if name == profiles[0] else paired,
                 }
             )
     return out
@@ -58,8 +68,9 @@ def markdown(table: list[dict], task: str, policy: str) -> str:
     lines = [
         f"### {policy.upper()} on {task}: success per training seed",
         "",
-        f"| profile | arguments | latent | success % per seed | mean ± std | {first} % per seed |",
-        "|---|---|---|---|---|---|",
+        f"| profile | arguments | latent | success % per seed | mean ± std | {first} % per seed | "
+        f"succeeded only here / only in `{table[0]['profile']}` (McNemar p), per seed |",
+        "|---|---|---|---|---|---|---|",
     ]
     for row in table:
         seeds = ", ".join(f"{s}: {v:.0f}" for s, v in row["success_pct_per_seed"].items())
@@ -67,7 +78,9 @@ def markdown(table: list[dict], task: str, policy: str) -> str:
         std = "" if row["success_pct_std"] is None else f" ± {row['success_pct_std']:.0f}"
         args = " ".join(a.removeprefix("--policy.") for a in row["args"]) or "-"
         mean = f"{row['success_pct_mean']:.0f}{std}"
-        lines.append(f"| `{row['profile']}` | {args} | {row['mode']} | {seeds} | {mean} | {grasped} |")
+        paired = row["only_here_only_first_p_per_seed"].items()
+        versus = ", ".join(f"{s}: {a} / {b} ({p:.2g})" for s, (a, b, p) in paired) or "-"
+        lines.append(f"| `{row['profile']}` | {args} | {row['mode']} | {seeds} | {mean} | {grasped} | {versus} |")
     return "\n".join(lines) + "\n"
 
 

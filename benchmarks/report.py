@@ -36,6 +36,17 @@ def per_seed_rate(runs: list[list], key) -> list[float]:
     return [100 * sum(map(key, r)) / len(r) for r in runs]
 
 
+def discordant(a: list[bool], b: list[bool]) -> tuple[int, int, float]:
+    """Episodes (same seeds, in order) that succeed only in `a`, only in `b`, and the exact two-sided McNemar p."""
+    if len(a) != len(b):
+        raise ValueError(f"paired evaluations must have as many episodes: {len(a)} vs {len(b)}")
+    only_a = sum(x and not y for x, y in zip(a, b, strict=True))
+    only_b = sum(y and not x for x, y in zip(a, b, strict=True))
+    n = only_a + only_b
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
+    return only_a, only_b, min(1.0, 2 * tail)
+
+
 def _rate(runs: list[list], key) -> tuple[float, float]:
     """Mean and spread (in %) of a per-episode boolean over runs (one run per training seed)."""
     per_seed = per_seed_rate(runs, key)

@@ -159,6 +159,20 @@ def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp
     assert rows[1]["cube_grasped_pct_per_seed"] == {2: 98.0}  # as the report reads it: not grasped
     assert rows[0]["success_pct_std"] == pytest.approx(2**0.5 * 10)
     assert rows[1]["success_pct_std"] is None  # one seed: no spread claimed
+    # b's seed 2 stacks episodes 0-39, a's 0-19: 20 by b alone, none by a alone, on the seed both ran
+    assert rows[1]["only_here_only_first_p_per_seed"] == {2: (20, 0, pytest.approx(2 / 2**20))}
+    assert rows[0]["only_here_only_first_p_per_seed"] == {}
     lines = compare.markdown(rows, "StackCubes-v0", "qil").splitlines()
     assert "prior_weight=1 chunk_size=40 |" in lines[-1]  # b's own arguments and the shared one it changes
     assert "chunk_size" not in lines[-2]
+
+
+def test_discordant_counts_each_sides_episodes_and_gives_the_exact_mcnemar_p():
+    discordant = import_module("report").discordant
+    a = [True, True, True, False, False, True]
+    b = [True, False, False, True, False, True]
+    assert discordant(a, b) == (2, 1, pytest.approx(1.0))  # 3 discordant, 2 vs 1: p = 2 * 4/8, capped at 1
+    assert discordant([True] * 6, [False] * 6) == (6, 0, pytest.approx(2 / 64))
+    assert discordant([True], [True]) == (0, 0, 1.0)  # no discordant episode: nothing to tell apart
+    with pytest.raises(ValueError, match="as many episodes"):
+        discordant([True], [True, False])
