@@ -42,9 +42,14 @@ def discordant(a: list[bool], b: list[bool]) -> tuple[int, int, float]:
         raise ValueError(f"paired evaluations must have as many episodes: {len(a)} vs {len(b)}")
     only_a = sum(x and not y for x, y in zip(a, b, strict=True))
     only_b = sum(y and not x for x, y in zip(a, b, strict=True))
+    return only_a, only_b, mcnemar_p(only_a, only_b)
+
+
+def mcnemar_p(only_a: int, only_b: int) -> float:
+    """Exact two-sided McNemar p: how likely a split at least this uneven is if either side is equally likely."""
     n = only_a + only_b
     tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
-    return only_a, only_b, min(1.0, 2 * tail)
+    return min(1.0, 2 * tail)
 
 
 def _rate(runs: list[list], key) -> tuple[float, float]:
@@ -112,7 +117,7 @@ def _mean_of(dicts: list[dict], key: str) -> float | None:
     return statistics.mean(values) if values else None
 
 
-def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> str:
+def markdown(profile, table: list[dict], machine: dict, missing: list[str], pairs: list[dict] = ()) -> str:
     executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
     data = f"{profile.n_demos} demos"
     if profile.recovery_from:
@@ -154,7 +159,7 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str]) -> s
             f"| {row['checkpoint_mb']:.1f} | {row['select_action_ms_p50']:.2f} / {row['select_action_ms_p95']:.2f} "
             f"| {row['chunk_ms_p50']:.2f} / {row['chunk_ms_p95']:.2f} | {codebook} | {kl} |"
         )
-    return "\n".join(lines + ratio_lines(table)) + "\n"
+    return "\n".join(lines + ratio_lines(table) + versus_act_lines(list(pairs))) + "\n"
 
 
 def ratio_lines(table: list[dict]) -> list[str]:
@@ -178,6 +183,48 @@ def ratio_lines(table: list[dict]) -> list[str]:
         "| task | latent | seeds | " + " | ".join(keys) + " |",
     ]
     return [*header, "|---|---|---|" + "---|" * len(keys), *rows]
+
+
+def versus_act(results: list[dict]) -> list[dict]:
+    """Per task, QIL latent mode and training seed both policies ran: the evaluation episodes (the same env
+    seeds) that only QIL succeeds on, only ACT succeeds on, and the exact McNemar p of that split; where
+    there are several seeds, also their sum (seed "all"; under "no difference" each seed's discordant
+    episodes split evenly, so the sums are tested the same way)."""
+    act = {(r["task"], r["seed"]): r["eval"]["default"] for r in results if r["policy"] == "act"}
+    per_seed = {}
+    for r in sorted((r for r in results if r["policy"] == "qil"), key=lambda r: (r["task"], r["seed"])):
+        other = act.get((r["task"], r["seed"]))
+        if other is None:
+            continue
+        for mode, ev in r["eval"].items():
+            if ev.get("first_seed") != other.get("first_seed"):
+                raise ValueError(f"{r['task']} seed {r['seed']}: QIL and ACT were evaluated on different env seeds")
+            per_seed.setdefault((r["task"], mode), []).append((r["seed"], *discordant(ev["success"], other["success"])))
+    pairs = []
+    for (task, mode), seeds in sorted(per_seed.items()):
+        if len(seeds) > 1:
+            only_qil, only_act = (sum(s[i] for s in seeds) for i in (1, 2))
+            seeds = [*seeds, ("all", only_qil, only_act, mcnemar_p(only_qil, only_act))]
+        keys = ("seed", "only_qil", "only_act", "p")
+        pairs += [{"task": task, "mode": mode, **dict(zip(keys, s, strict=True))} for s in seeds]
+    return pairs
+
+
+def versus_act_lines(pairs: list[dict]) -> list[str]:
+    if not pairs:
+        return []
+    header = [
+        "",
+        "QIL vs ACT on the same evaluation episodes (same training seed): episodes only QIL / only ACT succeeds on "
+        "(exact McNemar p); `all` sums the seeds:",
+        "",
+        "| task | latent | seed | only QIL / only ACT | p |",
+        "|---|---|---|---|---|",
+    ]
+    rows = [
+        f"| {p['task']} | {p['mode']} | {p['seed']} | {p['only_qil']} / {p['only_act']} | {p['p']:.2g} |" for p in pairs
+    ]
+    return [*header, *rows]
 
 
 def _paired_mean(row: dict, seeds: list[int], key: str) -> float:
@@ -219,9 +266,10 @@ def figure(table: list[dict], path: Path, title: str) -> None:
 def write_report(profile, results: list[dict], machine: dict, out_dir: Path, missing: list[str] = ()) -> None:
     """`missing`: the profile's runs not finished yet (a long profile is reported as it goes)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    table = aggregate(results)
-    payload = {"profile": profile.name, "machine": machine, "rows": table, "runs": results, "missing": list(missing)}
+    table, pairs = aggregate(results), versus_act(results)
+    payload = {"profile": profile.name, "machine": machine, "rows": table, "qil_vs_act": pairs, "runs": results}
+    payload["missing"] = list(missing)
     (out_dir / f"{profile.name}.json").write_text(json.dumps(payload, indent=1))
-    (out_dir / f"{profile.name}.md").write_text(markdown(profile, table, machine, list(missing)))
+    (out_dir / f"{profile.name}.md").write_text(markdown(profile, table, machine, list(missing), pairs))
     figure(table, out_dir / f"{profile.name}.png", f"QIL vs ACT, profile {profile.name}")
     print((out_dir / f"{profile.name}.md").read_text())

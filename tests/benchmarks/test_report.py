@@ -176,3 +176,31 @@ def test_discordant_counts_each_sides_episodes_and_gives_the_exact_mcnemar_p():
     assert discordant([True], [True]) == (0, 0, 1.0)  # no discordant episode: nothing to tell apart
     with pytest.raises(ValueError, match="as many episodes"):
         discordant([True], [True, False])
+
+
+def test_qil_is_paired_with_act_on_the_same_seed_and_episodes():
+    report = import_module("report")
+    act, qil, lone = _result(1, 3, n=6), _result(1, 0, n=6), _result(2, 6, n=6)
+    qil["policy"] = lone["policy"] = "qil"
+    qil["eval"] = {
+        "prior": {"success": [True, False, False, False, True, True], "max_reward": [2, 1, 1, 1, 2, 2]},
+        "recent_actions": {"success": [True] * 6, "max_reward": [2] * 6},
+    }
+    qil["latency"] = dict.fromkeys(qil["eval"], act["latency"]["default"])
+    lone["eval"] = {"recent_actions": lone["eval"]["default"]}
+    pairs = report.versus_act([act, qil, lone])  # seed 2 has no ACT run: not paired
+    assert [(p["mode"], p["seed"], p["only_qil"], p["only_act"]) for p in pairs] == [
+        ("prior", 1, 2, 2),  # ACT succeeds on the first three episodes, QIL on the first and the last two
+        ("recent_actions", 1, 3, 0),
+    ]
+    assert pairs[1]["p"] == pytest.approx(2 / 8)
+    act2 = _result(2, 0, n=6)
+    pooled = [p for p in report.versus_act([act, qil, lone, act2]) if p["mode"] == "recent_actions"]
+    assert [(p["seed"], p["only_qil"], p["only_act"]) for p in pooled] == [(1, 3, 0), (2, 6, 0), ("all", 9, 0)]
+    assert pooled[-1]["p"] == pytest.approx(2 / 2**9)
+    assert "| StackCubes-v0 | recent_actions | 1 | 3 / 0 | 0.25 |" in report.markdown(
+        report.PROFILES["cpu"], report.aggregate([act, qil]), _MACHINE, [], pairs
+    )
+    qil["eval"]["prior"]["first_seed"], act["eval"]["default"]["first_seed"] = 1000, 2000
+    with pytest.raises(ValueError, match="different env seeds"):
+        report.versus_act([act, qil])
