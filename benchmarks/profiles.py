@@ -288,9 +288,10 @@ PROFILES = {
     # The same for StackCubes, where dropout 0 lifted `make demo`'s 3000-step configuration for both
     # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
     # Measured (seed 1): QIL 80% against 82% at 0.1: no. ACT 84% against 64%: level with QIL at 0.
-    # Training seed 2 (`--seeds 2`, ACT first) asks whether "level at 0" holds beyond seed 1.
+    # Training seeds 2 and 3 (`--seeds N`, ACT first) ask whether "level at 0" holds beyond seed 1, on the
+    # three seeds of the `cpu` table.
     "cpu-stack-nodropout": _with_shared_arg(
-        _CPU, *_NO_DROPOUT, name="cpu-stack-nodropout", tasks=("StackCubes-v0",), train_seeds=(1, 2)
+        _CPU, *_NO_DROPOUT, name="cpu-stack-nodropout", tasks=("StackCubes-v0",), train_seeds=(1, 2, 3)
     ),
     # A decaying learning rate on RingInsertion, both policies, training seed 1 (the `cpu` run: QIL 22%, ACT
     # 26%). At the constant rate QIL's 4000-step checkpoint inserted 32% and its 12000-step one 22%
