@@ -3,12 +3,12 @@
     python benchmarks/compare_profiles.py --name demo_prior_weight --task StackCubes-v0 \
         --profiles cpu-demo cpu-demo-pw1
 
-Reads the finished runs (`runs/<profile>/<task>/<policy>_seed*/result.json`) of each profile, nothing is
-trained. Writes `results/compare_<name>.{json,md,png}`: each profile's QIL arguments (with any shared argument
-that differs from the first profile's), each latent mode's
-success per training seed, their mean and std, the episodes each later profile's run succeeds on alone
-and the first profile's run alone (same training seed and latent mode, or the first profile's first mode;
-exact McNemar p), and a plot with one dot per seed.
+Reads the finished runs each profile's own report holds (`runs/<profile>/<task>/<policy>_seed*/result.json`,
+with the seeds it pools from `seeds_from` and ACT's from `act_from`); nothing is trained. Writes
+`results/compare_<name>.{json,md,png}`: each profile's QIL arguments (with any shared argument that differs
+from the first profile's), each latent mode's success per training seed, their mean and std, the episodes
+each later profile's run succeeds on alone and the first profile's run alone (same training seed and
+latent mode, or the first profile's first mode; exact McNemar p), and a plot with one dot per seed.
 """
 
 import argparse
@@ -19,7 +19,7 @@ import sys
 import matplotlib
 from profiles import PROFILES
 from report import SUBTASKS, discordant, first_subtask_done, per_seed_rate
-from run_benchmark import HERE, finished
+from run_benchmark import HERE, finished, planned_runs
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -33,7 +33,8 @@ def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
     for name in profiles:
         profile = PROFILES[name]
         args = [*(profile.qil_args if policy == "qil" else ()), *(a for a in profile.shared_args if a not in base)]
-        results = [r for s in profile.train_seeds if (r := finished(profile, task, policy, s))]
+        # the runs the profile's own report holds: its seeds, ACT's from `act_from`, pooled `seeds_from`
+        results = [r for run in planned_runs(profile, [task], [policy]) if (r := finished(*run))]
         if not results:
             sys.exit(f"profile {name!r} has no finished {policy} run on {task}")
         seeds = [r["seed"] for r in results]

@@ -140,13 +140,18 @@ def test_cost_ratios_pair_the_seeds_both_policies_ran():
 def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp_path, monkeypatch):
     bench, compare = import_module("run_benchmark"), import_module("compare_profiles")
     monkeypatch.setattr(bench, "HERE", tmp_path)
-    a = replace(bench.PROFILES["cpu-demo"], name="a", train_seeds=(2, 3))
+    a = replace(bench.PROFILES["cpu-demo"], name="a", train_seeds=(2,), seeds_from=("a-seed3",))
+    a3 = replace(a, name="a-seed3", train_seeds=(3,), seeds_from=())  # a's report pools its seed 3
     b = replace(
-        a, name="b", qil_args=("--policy.prior_weight=1",), shared_args=(*a.shared_args, "--policy.chunk_size=40")
+        a3,
+        name="b",
+        train_seeds=(2,),
+        qil_args=("--policy.prior_weight=1",),
+        shared_args=(*a.shared_args, "--policy.chunk_size=40"),
     )
-    for profile in (a, b):
+    for profile in (a, a3, b):
         monkeypatch.setitem(compare.PROFILES, profile.name, profile)
-    for profile, seed, successes in ((a, 2, 20), (a, 3, 30), (b, 2, 40)):
+    for profile, seed, successes in ((a, 2, 20), (a3, 3, 30), (b, 2, 40)):
         run = bench.run_path(profile, "StackCubes-v0", "qil", seed)
         run.mkdir(parents=True)
         result = {**_result(seed, successes), "policy": "qil"}
