@@ -289,7 +289,7 @@ PROFILES = {
     # policies (QIL 71 -> 89%, ACT 72 -> 81%): does it carry QIL past 95% at 12000 steps (84% at 0.1)?
     # Measured (seed 1): QIL 80% against 82% at 0.1: no. ACT 84% against 64%: level with QIL at 0.
     # Training seeds 2 and 3 (`--seeds N`, ACT first) ask whether "level at 0" holds beyond seed 1, on the
-    # three seeds of the `cpu` table.
+    # three seeds of the `cpu` table. Measured: QIL 80, 80, 84% (`prior`), ACT 84, 84, 74%: level (81 vs 81%).
     "cpu-stack-nodropout": _with_shared_arg(
         _CPU, *_NO_DROPOUT, name="cpu-stack-nodropout", tasks=("StackCubes-v0",), train_seeds=(1, 2, 3)
     ),
