@@ -199,14 +199,25 @@ def versus_act(results: list[dict]) -> list[dict]:
         for mode, ev in r["eval"].items():
             if ev.get("first_seed") != other.get("first_seed"):
                 raise ValueError(f"{r['task']} seed {r['seed']}: QIL and ACT were evaluated on different env seeds")
-            per_seed.setdefault((r["task"], mode), []).append((r["seed"], *discordant(ev["success"], other["success"])))
+            only_qil, only_act, p = discordant(ev["success"], other["success"])
+            pair = {
+                "task": r["task"],
+                "mode": mode,
+                "seed": r["seed"],
+                "only_qil": only_qil,
+                "only_act": only_act,
+                "p": p,
+            }
+            per_seed.setdefault((r["task"], mode), []).append(pair)
     pairs = []
     for (task, mode), seeds in sorted(per_seed.items()):
+        pairs += seeds
         if len(seeds) > 1:
-            only_qil, only_act = (sum(s[i] for s in seeds) for i in (1, 2))
-            seeds = [*seeds, ("all", only_qil, only_act, mcnemar_p(only_qil, only_act))]
-        keys = ("seed", "only_qil", "only_act", "p")
-        pairs += [{"task": task, "mode": mode, **dict(zip(keys, s, strict=True))} for s in seeds]
+            only_qil, only_act = sum(s["only_qil"] for s in seeds), sum(s["only_act"] for s in seeds)
+            p = mcnemar_p(only_qil, only_act)
+            pairs.append(
+                {"task": task, "mode": mode, "seed": "all", "only_qil": only_qil, "only_act": only_act, "p": p}
+            )
     return pairs
 
 
@@ -267,8 +278,14 @@ def write_report(profile, results: list[dict], machine: dict, out_dir: Path, mis
     """`missing`: the profile's runs not finished yet (a long profile is reported as it goes)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     table, pairs = aggregate(results), versus_act(results)
-    payload = {"profile": profile.name, "machine": machine, "rows": table, "qil_vs_act": pairs, "runs": results}
-    payload["missing"] = list(missing)
+    payload = {
+        "profile": profile.name,
+        "machine": machine,
+        "rows": table,
+        "qil_vs_act": pairs,
+        "runs": results,
+        "missing": list(missing),
+    }
     (out_dir / f"{profile.name}.json").write_text(json.dumps(payload, indent=1))
     (out_dir / f"{profile.name}.md").write_text(markdown(profile, table, machine, list(missing), pairs))
     figure(table, out_dir / f"{profile.name}.png", f"QIL vs ACT, profile {profile.name}")
