@@ -300,6 +300,12 @@ PROFILES = {
     "cpu-ring-cosine": replace(
         _CPU, name="cpu-ring-cosine", tasks=("RingInsertion-v0",), shared_args=(*_CPU.shared_args, *_COSINE)
     ),
+    # RingInsertion with 6 more environment_state dims (commit of this profile): the red ring's offsets from
+    # the grip site and from the peg's top. Both policies aim 7-12 mm off the peg on unseen layouts and
+    # drift off its axis in the descent, where the expert corrects from exactly these differences; the
+    # question is whether 30 layouts teach them a difference they are given better than one they must
+    # compute from absolute poses. The `cpu` settings otherwise; compare with its training seed 1.
+    "cpu-ring-relative": replace(_CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",)),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

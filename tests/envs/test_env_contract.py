@@ -53,7 +53,7 @@ def test_observation_keys_shapes_and_dtypes(make_env, obs_type):
     assert ("environment_state" in obs) == (obs_type != "pixels_agent_pos")
     assert ("pixels" in obs) == (obs_type != "state")
     if "environment_state" in obs:
-        assert obs["environment_state"].shape == (len(env.task_spec.env_state_names),) == (14,)
+        assert obs["environment_state"].shape == (len(env.task_spec.env_state_names),) == (20,)
     if "pixels" in obs:
         assert set(obs["pixels"]) == {"top", "front"}
         for image in obs["pixels"].values():
@@ -61,7 +61,7 @@ def test_observation_keys_shapes_and_dtypes(make_env, obs_type):
             assert image.std() > 5, "a camera rendered a flat image"
 
 
-@pytest.mark.parametrize(("task", "dim"), [("BoxLid-v0", 8), ("StackCubes-v0", 7), ("RingInsertion-v0", 14)])
+@pytest.mark.parametrize(("task", "dim"), [("BoxLid-v0", 8), ("StackCubes-v0", 7), ("RingInsertion-v0", 20)])
 def test_environment_state_size_is_fixed_per_task(make_env, task, dim):
     env = make_env(task)
     for seed in range(3):

@@ -128,6 +128,20 @@ def test_ring_around_the_peg_is_inserted(make_env):
     assert ring_z < 0.01 + RING_HALF_HEIGHT + 0.003, "the ring should slide down to the stand's base"
 
 
+def test_ring_offsets_in_the_environment_state_follow_the_ring(make_env):
+    env = make_env("RingInsertion-v0", obs_type="state")
+    env.reset(seed=0)
+    names = env.task_spec.env_state_names
+    _ring_at_peg(env, 0.003, PEG_TOP + 0.02)
+    state = env.task_spec.environment_state(env.model, env.data)
+    from_peg = state[names.index("red_ring_from_peg_top_x") :][:3]
+    np.testing.assert_allclose(from_peg, [0.003, 0.0, 0.02], atol=1e-9)
+    grip = env.data.site_xpos[env.model.site("grip").id]
+    from_grip = state[names.index("red_ring_from_grip_x") :][:3]
+    np.testing.assert_allclose(from_grip, state[:3] - grip, atol=1e-9)
+    assert np.linalg.norm(from_grip) > 0.05, "the hand is at home, far from the ring"
+
+
 @pytest.mark.parametrize(
     ("stand", "dxy", "z", "why"),
     [
