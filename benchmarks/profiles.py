@@ -306,6 +306,11 @@ PROFILES = {
     # question is whether 30 layouts teach them a difference they are given better than one they must
     # compute from absolute poses. The `cpu` settings otherwise; compare with its training seed 1.
     "cpu-ring-relative": replace(_CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",)),
+    # `make demo`'s configuration (StackCubes, 3000 steps, dropout 0) with 6 more environment_state dims: the
+    # red cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
+    # 30 layouts misplace the cube by 1-3 cm on new ones. Training seeds 2 and 3, as `cpu-demo-nodropout`
+    # (ACT 86, 76%) and `cpu-demo-dropout0` (QIL 88, 90%).
+    "cpu-demo-relative": _with_shared_arg(_DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

@@ -61,7 +61,7 @@ def test_observation_keys_shapes_and_dtypes(make_env, obs_type):
             assert image.std() > 5, "a camera rendered a flat image"
 
 
-@pytest.mark.parametrize(("task", "dim"), [("BoxLid-v0", 8), ("StackCubes-v0", 7), ("RingInsertion-v0", 20)])
+@pytest.mark.parametrize(("task", "dim"), [("BoxLid-v0", 8), ("StackCubes-v0", 13), ("RingInsertion-v0", 20)])
 def test_environment_state_size_is_fixed_per_task(make_env, task, dim):
     env = make_env(task)
     for seed in range(3):

@@ -37,6 +37,18 @@ def _cube_on_base(env, dx: float = 0.0, dz: float = 0.0) -> None:
     set_free_body(env, "cube_pick", [base[0] + dx, base[1], base[2] + BASE_HALF + PICK_HALF + dz])
 
 
+def test_cube_offsets_in_the_environment_state_follow_the_cube(make_env):
+    env = make_env("StackCubes-v0", obs_type="state")
+    env.reset(seed=0)
+    names = env.task_spec.env_state_names
+    _cube_on_base(env, dx=0.004, dz=0.03)
+    state = env.task_spec.environment_state(env.model, env.data)
+    from_stacked = state[names.index("red_cube_from_stacked_x") :][:3]
+    np.testing.assert_allclose(from_stacked, [0.004, 0.0, 0.03], atol=1e-9)
+    grip = env.data.site_xpos[env.model.site("grip").id]
+    np.testing.assert_allclose(state[names.index("red_cube_from_grip_x") :][:3], state[:3] - grip, atol=1e-9)
+
+
 def test_stack_success_needs_a_stable_rest(make_env):
     env = make_env("StackCubes-v0")
     env.reset(seed=0)
