@@ -27,7 +27,13 @@ ENV.setdefault("OMP_NUM_THREADS", "1")
 
 
 def record_expert_demos(
-    root: Path, task: str, episodes: int, seed: int, obs_type: str, image_size: tuple[int, int] | None = None
+    root: Path,
+    task: str,
+    episodes: int,
+    seed: int,
+    obs_type: str,
+    image_size: tuple[int, int] | None = None,
+    object_offsets: bool = False,
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` into `root` with
     `lerobot-panda-record`; returns `root`."""
@@ -35,6 +41,8 @@ def record_expert_demos(
     cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", obs_type]
     if image_size:
         cmd += ["--height", str(image_size[0]), "--width", str(image_size[1])]
+    if object_offsets:
+        cmd.append("--object-offsets")
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
     return root
 
@@ -161,6 +169,15 @@ def sample_frames(ds, n: int) -> list[dict]:
 def checkpoint_config(checkpoint: Path | str) -> dict:
     """The policy config a checkpoint was saved with (its `config.json`), e.g. `type`, `chunk_size`."""
     return json.loads((Path(checkpoint) / "config.json").read_text())
+
+
+def checkpoint_object_offsets(checkpoint: Path | str, task: str) -> bool:
+    """Whether `checkpoint` was trained on the panda env's `object_offsets` observations (its
+    environment_state input has their length)."""
+    from lerobot_env_panda.tasks import TASKS
+
+    dim = checkpoint_config(checkpoint)["input_features"]["observation.environment_state"]["shape"][0]
+    return dim == len(TASKS[task].state_names(object_offsets=True))
 
 
 def open_loop_predictor(checkpoint: Path | str, ds, frames: list[dict]):

@@ -26,7 +26,7 @@ class Profile:
     eval_episodes: int = 50
     image_size: tuple[int, int] | None = None
     device: str = "cpu"
-    env_args: tuple[str, ...] = field(default_factory=tuple)
+    object_offsets: bool = False  # the panda env's `object_offsets` observations, for recording, training and eval
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
     # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
@@ -300,17 +300,19 @@ PROFILES = {
     "cpu-ring-cosine": replace(
         _CPU, name="cpu-ring-cosine", tasks=("RingInsertion-v0",), shared_args=(*_CPU.shared_args, *_COSINE)
     ),
-    # RingInsertion with 6 more environment_state dims (commit of this profile): the red ring's offsets from
-    # the grip site and from the peg's top. Both policies aim 7-12 mm off the peg on unseen layouts and
+    # RingInsertion with the env's `object_offsets` (6 more environment_state dims): the red ring's offsets
+    # from the grip site and from the peg's top. Both policies aim 7-12 mm off the peg on unseen layouts and
     # drift off its axis in the descent, where the expert corrects from exactly these differences; the
     # question is whether 30 layouts teach them a difference they are given better than one they must
     # compute from absolute poses. The `cpu` settings otherwise; compare with its training seed 1.
-    "cpu-ring-relative": replace(_CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",)),
-    # `make demo`'s configuration (StackCubes, 3000 steps, dropout 0) with 6 more environment_state dims: the
-    # red cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
+    "cpu-ring-relative": replace(_CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), object_offsets=True),
+    # `make demo`'s configuration (StackCubes, 3000 steps, dropout 0) with the env's `object_offsets`: the red
+    # cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
     # 30 layouts misplace the cube by 1-3 cm on new ones. Training seeds 2 and 3, as `cpu-demo-nodropout`
     # (ACT 86, 76%) and `cpu-demo-dropout0` (QIL 88, 90%).
-    "cpu-demo-relative": _with_shared_arg(_DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL),
+    "cpu-demo-relative": _with_shared_arg(
+        _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

@@ -125,8 +125,9 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
         data = f"`{source}`'s training data" if PROFILES[source].recovery_from else data
         data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps"
         data += f", `{' '.join(profile.recovery_args)}`)" if profile.recovery_args else ")"
+    observations = f"{profile.obs_type}{' + object offsets' if profile.object_offsets else ''} observations"
     lines = [
-        f"### Profile `{profile.name}`: {profile.obs_type} observations, {data}, "
+        f"### Profile `{profile.name}`: {observations}, {data}, "
         f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",
         "",
         f"Machine: {machine['cores']} cores, {machine['memory_gb']} GB, {machine['cpu']}, Python {machine['python']}. "

@@ -35,7 +35,9 @@ def data_root(profile: Profile, task: str) -> Path:
 def record_demos(profile: Profile, task: str) -> Path:
     """The profile's demos of `task` (recorded once): the dataset root."""
     root = data_root(profile, task)
-    return record_expert_demos(root, task, profile.n_demos, profile.demo_seed, profile.obs_type, profile.image_size)
+    return record_expert_demos(
+        root, task, profile.n_demos, profile.demo_seed, profile.obs_type, profile.image_size, profile.object_offsets
+    )
 
 
 def training_data(profile: Profile, task: str) -> Path:
@@ -66,6 +68,8 @@ def env_args(profile: Profile, task: str) -> list[str]:
             f"--env.observation_height={profile.image_size[0]}",
             f"--env.observation_width={profile.image_size[1]}",
         ]
+    if profile.object_offsets:
+        args.append("--env.object_offsets=true")
     return args
 
 

@@ -53,7 +53,7 @@ def test_observation_keys_shapes_and_dtypes(make_env, obs_type):
     assert ("environment_state" in obs) == (obs_type != "pixels_agent_pos")
     assert ("pixels" in obs) == (obs_type != "state")
     if "environment_state" in obs:
-        assert obs["environment_state"].shape == (len(env.task_spec.env_state_names),) == (20,)
+        assert obs["environment_state"].shape == (len(env.task_spec.env_state_names),) == (14,)
     if "pixels" in obs:
         assert set(obs["pixels"]) == {"top", "front"}
         for image in obs["pixels"].values():
@@ -61,13 +61,18 @@ def test_observation_keys_shapes_and_dtypes(make_env, obs_type):
             assert image.std() > 5, "a camera rendered a flat image"
 
 
-@pytest.mark.parametrize(("task", "dim"), [("BoxLid-v0", 8), ("StackCubes-v0", 13), ("RingInsertion-v0", 20)])
-def test_environment_state_size_is_fixed_per_task(make_env, task, dim):
-    env = make_env(task)
+@pytest.mark.parametrize(
+    ("task", "dim", "with_offsets"), [("BoxLid-v0", 8, 11), ("StackCubes-v0", 7, 13), ("RingInsertion-v0", 14, 20)]
+)
+def test_environment_state_size_is_fixed_per_task(make_env, task, dim, with_offsets):
+    plain, offsets = make_env(task), make_env(task, object_offsets=True)
+    assert offsets.observation_space["environment_state"].shape == (with_offsets,)
     for seed in range(3):
-        obs, _ = env.reset(seed=seed)
+        obs, _ = plain.reset(seed=seed)
+        obs_offsets, _ = offsets.reset(seed=seed)
         assert obs["environment_state"].shape == (dim,)
-        assert np.all(np.isfinite(obs["environment_state"]))
+        assert np.all(np.isfinite(obs_offsets["environment_state"]))
+        np.testing.assert_array_equal(obs_offsets["environment_state"][:dim], obs["environment_state"])
 
 
 def test_state_obs_never_creates_a_renderer(make_env):

@@ -79,6 +79,24 @@ def test_envconfig_validates_its_fields():
     assert cfg.gym_kwargs["max_episode_steps"] == 300
 
 
+def test_envconfig_object_offsets_reach_the_features_the_env_and_the_recorder():
+    from lerobot.envs.factory import make_env
+    from lerobot_env_panda.configs import PandaEnvConfig
+    from lerobot_env_panda.record import dataset_features
+
+    cfg = PandaEnvConfig(task="RingInsertion-v0", obs_type="state", object_offsets=True)
+    assert cfg.features["environment_state"].shape == (20,)
+    vec = make_env(cfg, n_envs=1)["panda"][0]
+    try:
+        obs, _ = vec.reset(seed=[0])
+        assert obs["environment_state"].shape == (1, 20)
+    finally:
+        vec.close()
+    names = dataset_features("RingInsertion-v0", "state", 0, 0, object_offsets=True)["observation.environment_state"]
+    assert names["shape"] == (20,) and names["names"][-1] == "red_ring_from_peg_top_z"
+    assert PandaEnvConfig(task="RingInsertion-v0", obs_type="state").features["environment_state"].shape == (14,)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("batch_size", [1, 2])
 def test_lerobot_eval_runs_a_tiny_act_on_the_suite(tiny_act_state_policy, tmp_path, batch_size):

@@ -46,7 +46,7 @@ def test_state_dataset_has_the_features_fps_and_task(state_dataset):
     ds = load(state_dataset)
     assert ds.meta.total_episodes == 2 and ds.fps == CONTROL_HZ
     assert ds.features["observation.state"]["shape"] == (8,)
-    assert ds.features["observation.environment_state"]["shape"] == (13,)
+    assert ds.features["observation.environment_state"]["shape"] == (7,)
     assert ds.features["observation.environment_state"]["names"] == list(TASKS["StackCubes-v0"].env_state_names)
     assert ds.features["action"]["shape"] == (8,)
     assert not ds.meta.video_keys

@@ -38,15 +38,15 @@ def _cube_on_base(env, dx: float = 0.0, dz: float = 0.0) -> None:
 
 
 def test_cube_offsets_in_the_environment_state_follow_the_cube(make_env):
-    env = make_env("StackCubes-v0", obs_type="state")
+    env = make_env("StackCubes-v0", object_offsets=True)
     env.reset(seed=0)
-    names = env.task_spec.env_state_names
+    names = env.task_spec.state_names(object_offsets=True)
     _cube_on_base(env, dx=0.004, dz=0.03)
-    state = env.task_spec.environment_state(env.model, env.data)
+    state = env._observation()["environment_state"]
     from_stacked = state[names.index("red_cube_from_stacked_x") :][:3]
-    np.testing.assert_allclose(from_stacked, [0.004, 0.0, 0.03], atol=1e-9)
+    np.testing.assert_allclose(from_stacked, [0.004, 0.0, 0.03], atol=1e-6)
     grip = env.data.site_xpos[env.model.site("grip").id]
-    np.testing.assert_allclose(state[names.index("red_cube_from_grip_x") :][:3], state[:3] - grip, atol=1e-9)
+    np.testing.assert_allclose(state[names.index("red_cube_from_grip_x") :][:3], state[:3] - grip, atol=1e-6)
 
 
 def test_stack_success_needs_a_stable_rest(make_env):
@@ -141,16 +141,16 @@ def test_ring_around_the_peg_is_inserted(make_env):
 
 
 def test_ring_offsets_in_the_environment_state_follow_the_ring(make_env):
-    env = make_env("RingInsertion-v0", obs_type="state")
+    env = make_env("RingInsertion-v0", object_offsets=True)
     env.reset(seed=0)
-    names = env.task_spec.env_state_names
+    names = env.task_spec.state_names(object_offsets=True)
     _ring_at_peg(env, 0.003, PEG_TOP + 0.02)
-    state = env.task_spec.environment_state(env.model, env.data)
+    state = env._observation()["environment_state"]
     from_peg = state[names.index("red_ring_from_peg_top_x") :][:3]
-    np.testing.assert_allclose(from_peg, [0.003, 0.0, 0.02], atol=1e-9)
+    np.testing.assert_allclose(from_peg, [0.003, 0.0, 0.02], atol=1e-6)
     grip = env.data.site_xpos[env.model.site("grip").id]
     from_grip = state[names.index("red_ring_from_grip_x") :][:3]
-    np.testing.assert_allclose(from_grip, state[:3] - grip, atol=1e-9)
+    np.testing.assert_allclose(from_grip, state[:3] - grip, atol=1e-6)
     assert np.linalg.norm(from_grip) > 0.05, "the hand is at home, far from the ring"
 
 

@@ -40,6 +40,8 @@ class PandaEnvConfig(EnvConfig):
         render_mode: ``rgb_array`` (used by lerobot-eval's videos).
         observation_height: camera image height in pixels.
         observation_width: camera image width in pixels.
+        object_offsets: ``environment_state`` also holds the moved object's offsets from the grip site
+            and from its goal (see ``PandaEnv``); the dataset must have been recorded the same way.
     """
 
     task: str | None = "StackCubes-v0"
@@ -49,6 +51,7 @@ class PandaEnvConfig(EnvConfig):
     render_mode: str = "rgb_array"
     observation_height: int = 128
     observation_width: int = 128
+    object_offsets: bool = False
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),
@@ -74,7 +77,7 @@ class PandaEnvConfig(EnvConfig):
         if self.episode_length < 1:
             raise ValueError(f"`episode_length` ({self.episode_length}) must be >= 1")
         if self.obs_type in ("state", "pixels_state"):
-            dim = len(TASKS[self.task].env_state_names)
+            dim = len(TASKS[self.task].state_names(self.object_offsets))
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(dim,))
         if self.obs_type in ("pixels_agent_pos", "pixels_state"):
             shape = (self.observation_height, self.observation_width, 3)
@@ -92,5 +95,6 @@ class PandaEnvConfig(EnvConfig):
             "render_mode": self.render_mode,
             "observation_width": self.observation_width,
             "observation_height": self.observation_height,
+            "object_offsets": self.object_offsets,
             "max_episode_steps": self.episode_length,
         }

@@ -24,7 +24,8 @@ an action outside the space's bounds is accepted and clipped.
 | ``pixels/<camera>``       | ``pixels_agent_pos``, ``pixels_state``| (H, W, 3) uint8         |
 
 ``agent_pos`` = the 7 arm joint positions (rad) and the gripper opening (0 = closed, 1 = fully
-open, 8 cm). ``environment_state`` is documented by each task's ``env_state_names``.
+open, 8 cm). ``environment_state`` is documented by each task's ``env_state_names``, and with
+``object_offsets`` by its ``offset_names`` after them.
 
 ## Parameters
 
@@ -36,6 +37,9 @@ open, 8 cm). ``environment_state`` is documented by each task's ``env_state_name
 | observation_width    | int             | 128                   | camera image width (pixels)                    |
 | observation_height   | int             | 128                   | camera image height (pixels)                   |
 | cameras              | tuple[str, ...] | ``("top", "front")``  | cameras in ``pixels`` (subset of ``CAMERAS``)  |
+| object_offsets       | bool            | ``False``             | append the offsets to ``environment_state`` (*) |
+
+(*) the moved object's offsets from the grip site and from its goal, ``offset_names`` of the task.
 
 The control rate is ``CONTROL_HZ`` (20 Hz: 25 physics steps of 2 ms), also in
 ``metadata["render_fps"]``. Rendering has shadows and reflections off (5x faster on a CPU) and the
@@ -76,6 +80,7 @@ class PandaEnv(gym.Env):
         observation_width: int = 128,
         observation_height: int = 128,
         cameras: tuple[str, ...] = CAMERAS,
+        object_offsets: bool = False,
     ) -> None:
         if obs_type not in OBS_TYPES:
             raise ValueError(f"`obs_type` {obs_type!r} is unknown; choose one of {OBS_TYPES}")
@@ -93,6 +98,7 @@ class PandaEnv(gym.Env):
         self.task = task
         self.task_description = self._task.instruction
         self.obs_type = obs_type
+        self.object_offsets = object_offsets
         self.render_mode = render_mode
         self.cameras = tuple(cameras)
         self.observation_width = observation_width
@@ -119,7 +125,7 @@ class PandaEnv(gym.Env):
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float32),
         }
         if self.obs_type in ("state", "pixels_state"):
-            dim = self._task.env_state_dim
+            dim = len(self._task.state_names(self.object_offsets))
             spaces["environment_state"] = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
         if self.obs_type in ("pixels_agent_pos", "pixels_state"):
             shape = (self.observation_height, self.observation_width, 3)
@@ -201,6 +207,8 @@ class PandaEnv(gym.Env):
         obs: dict[str, Any] = {"agent_pos": self.agent_pos()}
         if "environment_state" in self.observation_space.spaces:
             state = self._task.environment_state(self.model, self.data)
+            if self.object_offsets:
+                state = np.concatenate([state, self._task.offsets(self.model, self.data)])
             obs["environment_state"] = state.astype(np.float32)
         if "pixels" in self.observation_space.spaces:
             self._frames = self._render_cameras()

@@ -65,14 +65,16 @@ class RecorderError(Exception):
     """A user-caused problem (bad argument, incompatible root); the message says what to change."""
 
 
-def dataset_features(task: str, obs_type: str, width: int, height: int) -> dict[str, dict]:
-    """LeRobotDataset features for a task recorded with ``obs_type``."""
+def dataset_features(
+    task: str, obs_type: str, width: int, height: int, object_offsets: bool = False
+) -> dict[str, dict]:
+    """LeRobotDataset features for a task recorded with ``obs_type`` (and ``object_offsets``)."""
     features: dict[str, dict] = {
         "observation.state": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_opening"]},
         "action": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_command"]},
     }
     if obs_type in ("state", "pixels_state"):
-        names = list(TASKS[task].env_state_names)
+        names = list(TASKS[task].state_names(object_offsets))
         features["observation.environment_state"] = {"dtype": "float32", "shape": (len(names),), "names": names}
     if obs_type in ("pixels_agent_pos", "pixels_state"):
         for cam in CAMERAS:
@@ -207,7 +209,7 @@ def reopen(repo_id: str, staging: Path, datasets_cache: Path) -> LeRobotDataset:
 
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
-    features = dataset_features(args.task, args.obs_type, args.width, args.height)
+    features = dataset_features(args.task, args.obs_type, args.width, args.height, args.object_offsets)
     with StopFlag() as stop:
         state = open_dataset(args, features)
         staging = stage(args.root)
@@ -223,7 +225,13 @@ def record_through(
 ) -> dict[str, Any]:
     """The recording loop of :func:`record`, writing through the staging mirror ``staging``."""
     dataset = LeRobotDataset.resume(args.repo_id, root=staging)
-    env = PandaEnv(args.task, obs_type=args.obs_type, observation_width=args.width, observation_height=args.height)
+    env = PandaEnv(
+        args.task,
+        obs_type=args.obs_type,
+        observation_width=args.width,
+        observation_height=args.height,
+        object_offsets=args.object_offsets,
+    )
     start_count = dataset.meta.total_episodes
     started = time.perf_counter()
     discarded_now = 0
@@ -269,6 +277,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--obs-type", default="pixels_agent_pos", help=f"one of {OBS_TYPES}")
     parser.add_argument("--width", type=int, default=128, help="camera image width")
     parser.add_argument("--height", type=int, default=128, help="camera image height")
+    parser.add_argument(
+        "--object-offsets",
+        action="store_true",
+        help="environment_state also holds the moved object's offsets from the grip site and from its goal",
+    )
     parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
     parser.add_argument("--push-to-hub", action="store_true", help="push the dataset to the Hub at the end")
     args = parser.parse_args(argv)

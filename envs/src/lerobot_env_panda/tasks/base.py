@@ -2,7 +2,8 @@
 
 A task owns its objects (an MJCF fragment), their randomization on reset, the success
 predicates (named subtasks, judged from the simulator state only) and the layout of the
-``environment_state`` observation. It never touches the robot.
+``environment_state`` observation: the object poses and, with ``object_offsets``, the offsets of
+the object it moves from the grip site and from its goal. It never touches the robot.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import abc
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.scene import FINGER_BODIES
+from lerobot_env_panda.scene import FINGER_BODIES, GRIP_SITE
 
 
 class Task(abc.ABC):
@@ -27,10 +28,12 @@ class Task(abc.ABC):
     instruction: str
     subtasks: tuple[str, ...]
     env_state_names: tuple[str, ...]
+    offset_names: tuple[str, ...]  # layout of ``offsets``: 3 entries (x, y, z, m) per offset
 
-    @property
-    def env_state_dim(self) -> int:
-        return len(self.env_state_names)
+    @classmethod
+    def state_names(cls, object_offsets: bool) -> tuple[str, ...]:
+        """The ``environment_state`` layout, with or without the offsets."""
+        return cls.env_state_names + (cls.offset_names if object_offsets else ())
 
     @abc.abstractmethod
     def objects_xml(self) -> str:
@@ -40,6 +43,7 @@ class Task(abc.ABC):
         """Cache ids from the compiled model (the default caches the finger bodies)."""
         self.model = model
         self._left_finger, self._right_finger = (model.body(name).id for name in FINGER_BODIES)
+        self._grip = model.site(GRIP_SITE).id
 
     @abc.abstractmethod
     def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
@@ -52,6 +56,18 @@ class Task(abc.ABC):
     @abc.abstractmethod
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """Return the object state vector, laid out as ``env_state_names``."""
+
+    @abc.abstractmethod
+    def offsets(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """The moved object's offsets (m) from the grip site and from its goal, laid out as ``offset_names``.
+
+        They repeat what the poses and the joints hold, as the differences a grasp or a placement
+        needs: policies trained on 30 layouts aimed 1-3 cm off on new ones (benchmarks/README.md).
+        """
+
+    def from_grip(self, data: mujoco.MjData, pos: np.ndarray) -> np.ndarray:
+        """``pos`` (world frame) minus the grip site's position."""
+        return pos - data.site_xpos[self._grip]
 
     @abc.abstractmethod
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:

@@ -14,7 +14,8 @@ Subtasks:
 - ``lid_closed``: the hinge angle is below ``CLOSED_ANGLE`` (0.08 rad, 4.6 deg).
 
 ``environment_state`` (8): box x, y (2, m; centre of its base), box yaw as sin and cos (2),
-hinge angle (1, rad, 0 = closed), handle tab centre position (3, m).
+hinge angle (1, rad, 0 = closed), handle tab centre position (3, m). With ``object_offsets`` (11):
+then the tab's offset from the grip site (3, m).
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ class BoxLid(Task):
         "lid_angle",
         *(f"tab_pos_{a}" for a in "xyz"),
     )
+    offset_names = tuple(f"tab_from_grip_{a}" for a in "xyz")  # the goal is an angle: ``lid_angle``
 
     def objects_xml(self) -> str:
         return _OBJECTS
@@ -109,6 +111,9 @@ class BoxLid(Task):
                 data.geom_xpos[self._tab],
             ]
         )
+
+    def offsets(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        return self.from_grip(data, data.geom_xpos[self._tab])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         box_rot = data.xmat[self._box].reshape(3, 3)

@@ -17,13 +17,10 @@ Subtasks:
 - ``ring_inserted``: the red ring's centre is within 8 mm of the red peg's axis, it is at least
   2 cm below the peg's top (so the peg goes through it) and neither finger touches it.
 
-``environment_state`` (20): red ring position (3, m) and yaw (1, rad, modulo the 12-gon's 30 deg
-symmetry), red stand x, y (2), green ring, blue ring, green stand, blue stand x, y (2 each), then
-two offsets (3 each, m): the red ring from the grip site (where it sits in, or lies from, the hand)
-and from the top of the red peg's axis (the correction an insertion needs). The offsets add nothing
-a network could not compute from the poses and the joints, but with 30 layouts to learn from, a
-difference of two absolute positions to the millimetre is what the policies did not learn
-(benchmarks/README.md, "Where RingInsertion fails").
+``environment_state`` (14): red ring position (3, m) and yaw (1, rad, modulo the 12-gon's 30 deg
+symmetry), red stand x, y (2), green ring, blue ring, green stand, blue stand x, y (2 each). With
+``object_offsets`` (20): then the red ring's offset from the grip site (3, m: where it sits in, or
+lies from, the hand) and from the top of the red peg's axis (3, m: the correction an insertion needs).
 Only quantities that vary are observed: a resting object's height or tilt is constant up to
 contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
 0.1 mm settle at evaluation into a value of thousands (an earlier layout had the green cube's
@@ -35,7 +32,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.scene import GRIP_SITE
 from lerobot_env_panda.tasks.base import Task, symmetric_yaw, yaw_quat
 
 COLOURS = {"red": "0.85 0.15 0.15 1", "green": "0.2 0.65 0.25 1", "blue": "0.2 0.35 0.85 1"}
@@ -95,9 +91,8 @@ class RingInsertion(Task):
             for obj in ("red_stand", "green_ring", "blue_ring", "green_stand", "blue_stand")
             for a in "xy"
         ),
-        *(f"red_ring_from_grip_{a}" for a in "xyz"),
-        *(f"red_ring_from_peg_top_{a}" for a in "xyz"),
     )
+    offset_names = (*(f"red_ring_from_grip_{a}" for a in "xyz"), *(f"red_ring_from_peg_top_{a}" for a in "xyz"))
 
     def objects_xml(self) -> str:
         return "\n".join([*(_ring_xml(c) for c in COLOURS), *(_stand_xml(c) for c in COLOURS)])
@@ -107,7 +102,6 @@ class RingInsertion(Task):
         self._rings = {c: model.body(f"ring_{c}").id for c in COLOURS}
         self._stands = {c: model.body(f"stand_{c}").id for c in COLOURS}
         self._ring_q = {c: model.joint(f"ring_{c}").qposadr[0] for c in COLOURS}
-        self._grip = model.site(GRIP_SITE).id
 
     def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
         ring_slots, stand_slots = rng.permutation(len(COLOURS)), rng.permutation(len(COLOURS))
@@ -140,9 +134,11 @@ class RingInsertion(Task):
         others += [data.xpos[self._rings[c]] for c in ("green", "blue")]
         others += [data.xpos[self._stands[c]] for c in ("green", "blue")]
         yaw = symmetric_yaw(ring[3:], 2 * np.pi / RING_SEGMENTS)
-        from_grip = ring[:3] - data.site_xpos[self._grip]
-        from_peg_top = ring[:3] - (others[0] + [0.0, 0.0, PEG_TOP])
-        return np.concatenate([ring[:3], [yaw], *(xyz[:2] for xyz in others), from_grip, from_peg_top])
+        return np.concatenate([ring[:3], [yaw], *(xyz[:2] for xyz in others)])
+
+    def offsets(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        ring, peg = data.xpos[self._rings["red"]], data.xpos[self._stands["red"]]
+        return np.concatenate([self.from_grip(data, ring), ring - (peg + [0.0, 0.0, PEG_TOP])])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {

@@ -14,11 +14,10 @@ Subtasks (judged from the simulator state):
   bottom face on the top face within 1 cm), neither finger touches it, and both cubes have
   been still (< 2 cm/s) for ``STABLE_STEPS`` consecutive control steps.
 
-``environment_state`` (13): red cube position (3, m) and yaw (1, rad, modulo the cube's 90 deg
-symmetry), green cube x, y (2, m) and yaw (1), then two offsets (3 each, m): the red cube from the
-grip site and from where it rests when stacked (centred on the green cube's top face). As in
-``RingInsertion-v0``, they repeat what the poses and joints hold, as the differences a placement
-needs; policies trained on 30 layouts misplaced the cube by 1-3 cm on new ones.
+``environment_state`` (7): red cube position (3, m) and yaw (1, rad, modulo the cube's 90 deg
+symmetry), green cube x, y (2, m) and yaw (1). With ``object_offsets`` (13): then the red cube's
+offset from the grip site (3, m) and from where it rests when stacked (3, m: centred on the green
+cube's top face).
 Only quantities that vary are observed: a resting object's height or tilt is constant up to
 contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
 0.1 mm settle at evaluation into a value of thousands (an earlier layout had the green cube's
@@ -30,7 +29,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lerobot_env_panda.scene import GRIP_SITE
 from lerobot_env_panda.tasks.base import Task, symmetric_yaw, yaw_quat
 
 PICK_HALF = 0.02
@@ -65,9 +63,8 @@ class StackCubes(Task):
         "green_cube_pos_x",
         "green_cube_pos_y",
         "green_cube_yaw",
-        *(f"red_cube_from_grip_{a}" for a in "xyz"),
-        *(f"red_cube_from_stacked_{a}" for a in "xyz"),
     )
+    offset_names = (*(f"red_cube_from_grip_{a}" for a in "xyz"), *(f"red_cube_from_stacked_{a}" for a in "xyz"))
 
     def objects_xml(self) -> str:
         return _OBJECTS
@@ -81,7 +78,6 @@ class StackCubes(Task):
         self._pick_v = model.joint("cube_pick").dofadr[0]
         self._base_v = model.joint("cube_base").dofadr[0]
         self._still_steps = 0
-        self._grip = model.site(GRIP_SITE).id
 
     def randomize(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
         pick_xy = [rng.uniform(*PICK_REGION[0]), rng.uniform(*PICK_REGION[1])]
@@ -115,9 +111,11 @@ class StackCubes(Task):
     def environment_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         pick, base = data.qpos[self._pick_q : self._pick_q + 7], data.qpos[self._base_q : self._base_q + 7]
         yaws = [symmetric_yaw(q, np.pi / 2) for q in (pick[3:], base[3:])]
-        from_grip = pick[:3] - data.site_xpos[self._grip]
-        from_stacked = pick[:3] - (base[:3] + [0.0, 0.0, BASE_HALF + PICK_HALF])
-        return np.array([*pick[:3], yaws[0], *base[:2], yaws[1], *from_grip, *from_stacked])
+        return np.array([*pick[:3], yaws[0], *base[:2], yaws[1]])
+
+    def offsets(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        pick, base = data.xpos[self._pick], data.xpos[self._base]
+        return np.concatenate([self.from_grip(data, pick), pick - (base + [0.0, 0.0, BASE_HALF + PICK_HALF])])
 
     def privileged_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {
