@@ -8,7 +8,8 @@ Everything goes through the real command-line tools, into `outputs/demo/`:
     *.log    the full output of each tool
 
 Sized for a 2-core CPU with no GPU (15-20 minutes on this project's machine): state observations (joint
-state + object poses) and a small transformer. Rerunning resumes or skips whatever is already complete.
+state, object poses and the red cube's offsets from the gripper and from its goal) and a small transformer.
+Rerunning resumes or skips whatever is already complete.
 The full-size, image-based configuration is in the README ("Full-size configuration").
 """
 
@@ -24,6 +25,10 @@ from pathlib import Path
 BIN = Path(sys.executable).parent
 TASK = "StackCubes-v0"
 OBS_TYPE = "state"
+# environment_state also holds the red cube's offsets from the grip site and from its stacked pose (7 -> 13
+# dims): the policy then need not derive where the gripper is from the joint angles before it can aim.
+# Measured in benchmarks/README, "Object offsets in the observation".
+ENV_ARGS = [f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}", "--env.object_offsets=true"]
 POLICY_ARGS = [
     "--policy.type=qil",
     "--policy.quantizer=vq",
@@ -84,8 +89,7 @@ def train(out: Path, data: Path, steps: int) -> Path:
             f"--dataset.repo_id=local/panda_{TASK.lower()}",
             f"--dataset.root={data}",
             "--env.type=panda",
-            f"--env.task={TASK}",
-            f"--env.obs_type={OBS_TYPE}",
+            *ENV_ARGS,
             f"--env_eval_freq={steps}",
             "--eval.n_episodes=10",
             "--eval.batch_size=1",
@@ -115,13 +119,14 @@ def main() -> None:
     data = args.out / "data"
     record = [str(BIN / "lerobot-panda-record"), "--task", TASK, "--episodes", str(args.episodes)]
     record += ["--repo-id", f"local/panda_{TASK.lower()}", "--root", str(data), "--obs-type", OBS_TYPE, "--seed", "0"]
+    record += ["--object-offsets"]
     run(record, args.out / "record.log")
 
     checkpoint = train(args.out, data, args.steps)
 
     eval_dir = args.out / "eval"
     evaluate = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu"]
-    evaluate += ["--env.type=panda", f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}"]
+    evaluate += ["--env.type=panda", *ENV_ARGS]
     evaluate += [f"--eval.n_episodes={args.eval_episodes}", "--eval.batch_size=2", "--seed=100000"]
     run([*evaluate, f"--output_dir={eval_dir}"], args.out / "eval.log")
 
