@@ -1,14 +1,17 @@
-"""Pre/post-processing for QIL: LeRobot's default pipeline (rename, batch, device, normalize / unnormalize).
+"""Pre/post-processing for QIL: LeRobot's default pipeline (rename, batch, shape check, device, normalize /
+unnormalize).
 
 The policy itself works in normalized space, including its history of executed actions.
 """
 
 import logging
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
 from lerobot.configs.types import FeatureType, NormalizationMode
-from lerobot.processor import PolicyAction, PolicyProcessorPipeline, make_default_pre_post_processors
+from lerobot.processor import ObservationProcessorStep, PolicyAction, PolicyProcessorPipeline, ProcessorStepRegistry
+from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from .configuration_qil import QILConfig
 
@@ -26,7 +29,41 @@ def make_qil_pre_post_processors(
     """Return the (preprocessor, postprocessor) pair that LeRobot's factory saves beside the checkpoint."""
     if dataset_stats is not None:
         warn_near_constant_features(config, dataset_stats)
-    return make_default_pre_post_processors(config, dataset_stats, normalizer_device=config.device)
+    s = make_default_policy_processor_steps(config, dataset_stats, normalizer_device=config.device)
+    shapes = {key: list(feature.shape) for key, feature in config.input_features.items()}
+    return make_policy_processor_pipelines(
+        input_steps=[s.rename_observations, s.add_batch_dim, ObservationShapeCheck(shapes), s.to_device, s.normalize],
+        output_steps=[s.unnormalize, s.to_cpu],
+    )
+
+
+@dataclass
+@ProcessorStepRegistry.register(name="qil_observation_shape_check")
+class ObservationShapeCheck(ObservationProcessorStep):
+    """Refuse an observation whose per-sample shape differs from the training dataset's, naming the key.
+
+    Without it a mismatch (an environment configured differently from the recording) surfaces in the
+    normalizer as a bare broadcasting error between two tensor sizes.
+    """
+
+    shapes: dict[str, list[int]] = field(default_factory=dict)
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        for key, shape in self.shapes.items():
+            value = observation.get(key)
+            if isinstance(value, torch.Tensor) and list(value.shape[1:]) != shape:
+                raise ValueError(
+                    f"observation {key!r} has per-sample shape {tuple(value.shape[1:])}, but the policy was trained "
+                    f"on {tuple(shape)}: configure the environment as the training dataset was recorded "
+                    "(e.g. the same obs_type, cameras and resolution, and object_offsets)."
+                )
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"shapes": self.shapes}
+
+    def transform_features(self, features):
+        return features
 
 
 def warn_near_constant_features(config: QILConfig, dataset_stats: dict[str, dict[str, Any]]) -> list[str]:

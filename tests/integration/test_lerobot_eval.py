@@ -91,3 +91,17 @@ def test_eval_batch_size_does_not_change_the_episodes(panda_checkpoint, tmp_path
         assert a.shape == b.shape and (a - b).abs().mean() < 0.5  # codec noise only
     # ... and the comparison has power: different seeds render visibly different episodes.
     assert (one_videos[0][-1] - one_videos[1][-1]).abs().mean() > 2
+
+
+def test_lerobot_eval_names_an_env_configured_unlike_the_dataset(panda_checkpoint, tmp_path):
+    # The checkpoint was trained on 7-dim environment_state; object_offsets makes the env emit 13 dims.
+    with pytest.raises(AssertionError) as failure:
+        run_cli(
+            ["lerobot-eval", f"--policy.path={panda_checkpoint}", "--policy.device=cpu", "--env.type=panda"]
+            + ["--env.task=StackCubes-v0", "--env.obs_type=state", "--env.object_offsets=true"]
+            + ["--env.episode_length=5", "--eval.n_episodes=1", "--eval.batch_size=1", f"--output_dir={tmp_path}"],
+            cwd=tmp_path,
+        )
+    assert "'observation.environment_state' has per-sample shape (13,), but the policy was trained on (7,)" in str(
+        failure.value
+    )
