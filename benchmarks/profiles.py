@@ -304,8 +304,11 @@ PROFILES = {
     # from the grip site and from the peg's top. Both policies aim 7-12 mm off the peg on unseen layouts and
     # drift off its axis in the descent, where the expert corrects from exactly these differences; the
     # question is whether 30 layouts teach them a difference they are given better than one they must
-    # compute from absolute poses. The `cpu` settings otherwise; compare with its training seed 1.
-    "cpu-ring-relative": replace(_CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), object_offsets=True),
+    # compute from absolute poses. The `cpu` settings otherwise; compare with its training seeds 1 and 2
+    # (seed 2 run for QIL only so far).
+    "cpu-ring-relative": replace(
+        _CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), train_seeds=(1, 2), object_offsets=True
+    ),
     # `make demo`'s configuration (StackCubes, 3000 steps, dropout 0) with the env's `object_offsets`: the red
     # cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
     # 30 layouts misplace the cube by 1-3 cm on new ones. Training seeds 2 and 3, as `cpu-demo-nodropout`

@@ -6,7 +6,9 @@ ROOT=${ROOT:-outputs/datasets/panda_stack_cubes}
 export MUJOCO_GL=egl
 lerobot-panda-record --task StackCubes-v0 --episodes 30 \
     --repo-id local/panda_stack_cubes --root "$ROOT" --seed 0 --obs-type pixels_agent_pos
-# A state-only dataset (object poses instead of images) is much faster to train on a CPU:
+# A state-only dataset (object poses instead of images) is much faster to train on a CPU; with
+# --object-offsets it also holds the red cube's offsets from the gripper and from its goal, which lifted
+# both QIL and ACT (train and evaluate it with --env.obs_type=state --env.object_offsets=true):
 #   lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_state \
-#       --root outputs/datasets/panda_stack_state --obs-type state
+#       --root outputs/datasets/panda_stack_state --obs-type state --object-offsets
 # See an expert episode as a contact sheet:  python -m lerobot_env_panda.visualize --help
