@@ -305,7 +305,7 @@ PROFILES = {
     # drift off its axis in the descent, where the expert corrects from exactly these differences; the
     # question is whether 30 layouts teach them a difference they are given better than one they must
     # compute from absolute poses. The `cpu` settings otherwise; compare with its training seeds 1 and 2
-    # (seed 2 run for QIL only so far).
+    # (seed 2 not run yet: the next run to make).
     "cpu-ring-relative": replace(
         _CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), train_seeds=(1, 2), object_offsets=True
     ),
