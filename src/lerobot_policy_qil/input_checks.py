@@ -15,13 +15,19 @@ def check_finite(batch: dict[str, Tensor]) -> None:
 
 def check_observation(batch: dict[str, Tensor], config: QILConfig) -> None:
     """Every input feature of the config is present with its per-sample shape, e.g. (3, H, W) images."""
-    for key, feature in config.input_features.items():
+    for key in config.input_features:
         if key not in batch:
             known = sorted(config.input_features)
             raise KeyError(f"observation {key!r} is missing; the policy was trained on {known}.")
-        shape = tuple(batch[key].shape[1:])
-        if shape != tuple(feature.shape):
+    shapes = {key: feature.shape for key, feature in config.input_features.items()}
+    check_shapes(batch, shapes, advice="(batch dimension first).")
+
+
+def check_shapes(batch: dict[str, Tensor], shapes: dict[str, tuple[int, ...]], advice: str) -> None:
+    """Every key of ``shapes`` present in ``batch`` has that per-sample shape; ``advice`` ends the error."""
+    for key, expected in shapes.items():
+        if key in batch and tuple(batch[key].shape[1:]) != tuple(expected):
             raise ValueError(
-                f"observation {key!r} has per-sample shape {shape}, but the policy expects {tuple(feature.shape)}"
-                " (batch dimension first)."
+                f"observation {key!r} has per-sample shape {tuple(batch[key].shape[1:])}, but the policy expects "
+                f"{tuple(expected)} {advice}"
             )

@@ -14,6 +14,7 @@ from lerobot.processor import ObservationProcessorStep, PolicyAction, PolicyProc
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from .configuration_qil import QILConfig
+from .input_checks import check_shapes
 
 logger = logging.getLogger(__name__)
 NEAR_CONSTANT_STD = 1e-5
@@ -49,14 +50,11 @@ class ObservationShapeCheck(ObservationProcessorStep):
     shapes: dict[str, list[int]] = field(default_factory=dict)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
-        for key, shape in self.shapes.items():
-            value = observation.get(key)
-            if isinstance(value, torch.Tensor) and list(value.shape[1:]) != shape:
-                raise ValueError(
-                    f"observation {key!r} has per-sample shape {tuple(value.shape[1:])}, but the policy was trained "
-                    f"on {tuple(shape)}: configure the environment as the training dataset was recorded "
-                    "(e.g. the same obs_type, cameras and resolution, and object_offsets)."
-                )
+        advice = (
+            "(configure the environment as the training dataset was recorded: the same obs_type, cameras and "
+            "resolution, and object_offsets)."
+        )
+        check_shapes(observation, self.shapes, advice)
         return observation
 
     def get_config(self) -> dict[str, Any]:

@@ -102,6 +102,6 @@ def test_lerobot_eval_names_an_env_configured_unlike_the_dataset(panda_checkpoin
             + ["--env.episode_length=5", "--eval.n_episodes=1", "--eval.batch_size=1", f"--output_dir={tmp_path}"],
             cwd=tmp_path,
         )
-    assert "'observation.environment_state' has per-sample shape (13,), but the policy was trained on (7,)" in str(
+    assert "'observation.environment_state' has per-sample shape (13,), but the policy expects (7,)" in str(
         failure.value
     )

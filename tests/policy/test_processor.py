@@ -29,5 +29,6 @@ def test_an_observation_of_another_shape_is_refused_by_name(tmp_path, reload):
     pre = _processors(tmp_path if reload else None)
     good = pre({"observation.state": torch.ones(8), "observation.environment_state": torch.full((6,), 4.0)})
     assert torch.allclose(good["observation.environment_state"], torch.full((1, 6), 2.0))  # (4 - 0) / 2
-    with pytest.raises(ValueError, match=r"'observation.environment_state' has per-sample shape \(7,\).*\(6,\)"):
+    expected = r"'observation.environment_state' has per-sample shape \(7,\), but the policy expects \(6,\) \(configure"
+    with pytest.raises(ValueError, match=expected):
         pre({"observation.state": torch.ones(8), "observation.environment_state": torch.ones(7)})
