@@ -35,7 +35,8 @@ class Profile:
     recovery_from: tuple[str, int] | None = None
     recovery_args: tuple[str, ...] = ()  # extra recovery_demos.py arguments (handovers, new layouts)
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
-    # finished runs with this profile's (mean and std over seeds), so extra seeds can be run task by task
+    # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
+    # lacks, so extra seeds and tasks can be run task by task
     seeds_from: tuple[str, ...] = ()
     # a profile that differs from this one only in name, QIL's arguments, training seeds and more tasks:
     # ACT's runs live in its run directory (same ACT arguments, checked), so they are trained once for both
@@ -308,6 +309,12 @@ PROFILES = {
     # (seed 2 not run yet: the next run to make).
     "cpu-ring-relative": replace(
         _CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), train_seeds=(1, 2), object_offsets=True
+    ),
+    # The `cpu` table's settings with the env's `object_offsets` (the question of the two profiles above and
+    # below at the table's 12000 steps and dropout 0.1): StackCubes and BoxLid here, RingInsertion's runs
+    # pooled from `cpu-ring-relative`. The env's default waits on this table.
+    "cpu-relative": replace(
+        _CPU, name="cpu-relative", tasks=TASKS[:2], object_offsets=True, seeds_from=("cpu-ring-relative",)
     ),
     # `make demo`'s configuration (StackCubes, 3000 steps, dropout 0) with the env's `object_offsets`: the red
     # cube's offsets from the grip site and from its stacked pose. Without them, policies trained on

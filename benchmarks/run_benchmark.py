@@ -180,17 +180,27 @@ def run_owner(profile: Profile, policy: str) -> Profile:
 
 
 def planned_runs(profile: Profile, tasks: list[str], policies: list[str]) -> list[tuple[Profile, str, str, int]]:
-    """(owner profile, task, policy, seed) of every run the report covers: the profile's own (ACT's from
-    `profile.act_from`), then the other training seeds of the profiles in `profile.seeds_from` (same
-    settings, checked), in task order."""
-    runs = [(run_owner(profile, p), t, p, s) for t in tasks for p in policies for s in profile.train_seeds]
+    """(owner profile, task, policy, seed) of every run of `tasks` the report covers: the profile's own (ACT's
+    from `profile.act_from`), then the runs it does not hold of the profiles in `profile.seeds_from` (same
+    settings, checked): their other training seeds, and every seed of a task the profile lacks."""
+    own_tasks = [t for t in tasks if t in profile.tasks]
+    runs = [(run_owner(profile, p), t, p, s) for t in own_tasks for p in policies for s in profile.train_seeds]
     for name in profile.seeds_from:
         other = PROFILES[name]
         if not differs_only_in(profile, other, "name", "tasks", "train_seeds", "seeds_from"):
             sys.exit(f"profile {name!r} differs from {profile.name!r} in more than tasks and seeds: not pooled")
-        seeds = sorted(set(other.train_seeds) - set(profile.train_seeds))
-        runs += [(run_owner(other, p), t, p, s) for t in tasks if t in other.tasks for p in policies for s in seeds]
+        for t in (t for t in tasks if t in other.tasks):
+            own = set(profile.train_seeds) if t in profile.tasks else set()
+            runs += [(run_owner(other, p), t, p, s) for p in policies for s in other.train_seeds if s not in own]
     return runs
+
+
+def report_tasks(profile: Profile) -> list[str]:
+    """The tasks the profile's report covers: its own, then those only its `seeds_from` profiles train."""
+    tasks = list(profile.tasks)
+    for name in profile.seeds_from:
+        tasks += [t for t in PROFILES[name].tasks if t not in tasks]
+    return tasks
 
 
 def trains(profile: Profile, owner: Profile) -> bool:
@@ -223,7 +233,7 @@ def main() -> None:
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
     # the report covers both policies whichever --policies trains, so it never drops the other's rows
-    for owner, task, policy, seed in planned_runs(profile, args.tasks or profile.tasks, POLICIES):
+    for owner, task, policy, seed in planned_runs(profile, args.tasks or report_tasks(profile), POLICIES):
         if (
             policy in args.policies
             and trains(profile, owner)

@@ -42,28 +42,33 @@ def test_the_spread_is_the_std_over_seeds_when_there_are_several():
     assert two["subtask_pct"]["cube_grasped"] == pytest.approx((100.0, 0.0))
 
 
-def test_the_report_pools_other_seeds_of_the_same_settings_only(tmp_path, monkeypatch):
+def test_the_report_pools_other_seeds_and_tasks_of_the_same_settings_only(tmp_path, monkeypatch):
     bench = import_module("run_benchmark")
     monkeypatch.setattr(bench, "HERE", tmp_path)
     base = bench.PROFILES["cpu"]
-    extra = replace(base, name="extra-seeds", tasks=("StackCubes-v0",), train_seeds=(2, 3), seeds_from=())
-    main = replace(base, seeds_from=("extra-seeds",))
-    monkeypatch.setitem(bench.PROFILES, "extra-seeds", extra)
+    extra = replace(base, name="extra", tasks=("StackCubes-v0", "RingInsertion-v0"), train_seeds=(1, 2), seeds_from=())
+    main = replace(base, tasks=("StackCubes-v0", "BoxLid-v0"), seeds_from=("extra",))
+    monkeypatch.setitem(bench.PROFILES, "extra", extra)
     run = bench.run_path(extra, "StackCubes-v0", "act", 2)
     run.mkdir(parents=True)
     (run / "result.json").write_text(json.dumps(_result(2, 30)))
 
-    runs = bench.planned_runs(main, ["StackCubes-v0", "BoxLid-v0"], ["act"])
+    assert bench.report_tasks(main) == ["StackCubes-v0", "BoxLid-v0", "RingInsertion-v0"]
+    runs = bench.planned_runs(main, bench.report_tasks(main), ["act"])
     assert [(owner.name, task, seed) for owner, task, _, seed in runs] == [
         ("cpu", "StackCubes-v0", 1),
         ("cpu", "BoxLid-v0", 1),
-        ("extra-seeds", "StackCubes-v0", 2),
-        ("extra-seeds", "StackCubes-v0", 3),
+        ("extra", "StackCubes-v0", 2),  # seed 1 is main's own run
+        ("extra", "RingInsertion-v0", 1),  # a task main lacks: every seed
+        ("extra", "RingInsertion-v0", 2),
     ]
-    assert [bench.finished(*run) is not None for run in runs] == [False, False, True, False]
-    assert [bench.trains(main, owner) for owner, *_ in runs] == [True, True, False, False]  # pooled: run elsewhere
+    assert [bench.finished(*run) is not None for run in runs] == [False, False, True, False, False]
+    assert [bench.trains(main, owner) for owner, *_ in runs] == [True, True, False, False, False]  # pooled
 
-    monkeypatch.setitem(bench.PROFILES, "extra-seeds", replace(extra, steps=base.steps + 1))
+    ring = bench.planned_runs(main, ["RingInsertion-v0"], ["act"])
+    assert [(owner.name, task) for owner, task, _, _ in ring] == [("extra", "RingInsertion-v0")] * 2
+
+    monkeypatch.setitem(bench.PROFILES, "extra", replace(extra, steps=base.steps + 1))
     with pytest.raises(SystemExit, match="differs from 'cpu'"):
         bench.planned_runs(main, ["StackCubes-v0"], ["act"])
 
