@@ -314,6 +314,7 @@ PROFILES = {
     # below at the table's 12000 steps and dropout 0.1): StackCubes and BoxLid here, RingInsertion's runs
     # pooled from `cpu-ring-relative`. The env's default waits on this table.
     # Measured, StackCubes seed 1: QIL 88 / 88% (82 without), ACT 88% (64): level, short of 95%.
+    # BoxLid seed 1: QIL 100% (ACT not run).
     "cpu-relative": replace(
         _CPU, name="cpu-relative", tasks=TASKS[:2], object_offsets=True, seeds_from=("cpu-ring-relative",)
     ),
