@@ -226,6 +226,8 @@ def main() -> None:
     profile = PROFILES[args.profile]
     if unknown := set(args.seeds or ()) - set(profile.train_seeds):
         sys.exit(f"profile {profile.name!r} trains seeds {list(profile.train_seeds)}, not {sorted(unknown)}")
+    if unknown := set(args.tasks or ()) - set(report_tasks(profile)):
+        sys.exit(f"profile {profile.name!r} reports tasks {report_tasks(profile)}, not {sorted(unknown)}")
     if profile.device == "cuda" and not args.report_only:
         import torch
 

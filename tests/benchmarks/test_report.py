@@ -73,6 +73,14 @@ def test_the_report_pools_other_seeds_and_tasks_of_the_same_settings_only(tmp_pa
         bench.planned_runs(main, ["StackCubes-v0"], ["act"])
 
 
+def test_a_task_the_profile_does_not_report_is_refused_by_name(monkeypatch):
+    bench = import_module("run_benchmark")
+    # cpu-relative trains StackCubes and BoxLid and pools RingInsertion: all three are its tasks, no others
+    monkeypatch.setattr(sys, "argv", ["run_benchmark.py", "--profile", "cpu-relative", "--tasks", "Door-v0"])
+    with pytest.raises(SystemExit, match=r"reports tasks \['StackCubes-v0', 'BoxLid-v0', 'RingInsertion-v0'\], not"):
+        bench.main()
+
+
 def test_act_runs_come_from_act_from_when_only_qils_arguments_differ(monkeypatch):
     bench = import_module("run_benchmark")
     base = bench.PROFILES["cpu-pixels"]
