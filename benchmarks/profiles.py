@@ -305,18 +305,25 @@ PROFILES = {
     # from the grip site and from the peg's top. Both policies aim 7-12 mm off the peg on unseen layouts and
     # drift off its axis in the descent, where the expert corrects from exactly these differences; the
     # question is whether 30 layouts teach them a difference they are given better than one they must
-    # compute from absolute poses. The `cpu` settings otherwise; compare with its training seeds 1 and 2
-    # (seed 2 not run yet: the next run to make).
+    # compute from absolute poses. The `cpu` settings otherwise; compare with its training seeds 1 and 2.
+    # Measured: seed 1 QIL 34 / 34% (22 / 18 without), ACT 38% (26); seed 2 QIL 26 / 24% (18 / 18 without),
+    # ACT 28% (32): QIL's gain holds over both seeds (p 0.06 / 0.03), ACT's does not (p 0.45).
     "cpu-ring-relative": replace(
         _CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), train_seeds=(1, 2), object_offsets=True
     ),
     # The `cpu` table's settings with the env's `object_offsets` (the question of the two profiles above and
     # below at the table's 12000 steps and dropout 0.1): StackCubes and BoxLid here, RingInsertion's runs
-    # pooled from `cpu-ring-relative`. The env's default waits on this table.
+    # pooled from `cpu-ring-relative`.
     # Measured, StackCubes seed 1: QIL 88 / 88% (82 without), ACT 88% (64): level, short of 95%.
-    # BoxLid seed 1: QIL 100% (ACT not run).
+    # BoxLid seed 1: 100% for both (as without). The env's default stays off (benchmarks/README).
     "cpu-relative": replace(
         _CPU, name="cpu-relative", tasks=TASKS[:2], object_offsets=True, seeds_from=("cpu-ring-relative",)
+    ),
+    # The two StackCubes levers that each lifted `make demo`'s 3000-step configuration, together at the
+    # `cpu` table's 12000 steps: dropout 0 (`cpu-stack-nodropout`: QIL 80%, ACT 84% on seed 1) and the
+    # object offsets (`cpu-relative`: 88 / 88%). Does QIL reach 95% on StackCubes at the table's length?
+    "cpu-stack-relative-nodropout": _with_shared_arg(
+        _CPU, *_NO_DROPOUT, name="cpu-stack-relative-nodropout", tasks=("StackCubes-v0",), object_offsets=True
     ),
     # `make demo`'s configuration (StackCubes, 3000 steps, dropout 0) with the env's `object_offsets`: the red
     # cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
