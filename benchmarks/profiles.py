@@ -322,6 +322,7 @@ PROFILES = {
     # The two StackCubes levers that each lifted `make demo`'s 3000-step configuration, together at the
     # `cpu` table's 12000 steps: dropout 0 (`cpu-stack-nodropout`: QIL 80%, ACT 84% on seed 1) and the
     # object offsets (`cpu-relative`: 88 / 88%). Does QIL reach 95% on StackCubes at the table's length?
+    # Measured (seed 1): QIL 90 / 90%, ACT 92%: level, no gain over the offsets alone, short of 95%.
     "cpu-stack-relative-nodropout": _with_shared_arg(
         _CPU, *_NO_DROPOUT, name="cpu-stack-relative-nodropout", tasks=("StackCubes-v0",), object_offsets=True
     ),
