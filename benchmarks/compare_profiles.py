@@ -85,14 +85,23 @@ def markdown(table: list[dict], task: str, policy: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def seed_labels(per_seed: dict) -> dict:
+    """{success %: label} with the seeds at one rate in one label ("seeds 1, 2"), so tied dots do not print
+    their labels over each other."""
+    by_value: dict = {}
+    for seed, value in sorted(per_seed.items()):
+        by_value.setdefault(value, []).append(str(seed))
+    return {v: ("seed " if len(s) == 1 else "seeds ") + ", ".join(s) for v, s in by_value.items()}
+
+
 def figure(table: list[dict], path, title: str) -> None:
     """One column per (profile, mode): a dot per training seed (labelled) and a bar at their mean."""
     fig, ax = plt.subplots(figsize=(1.6 * len(table) + 1.5, 3.6))
     for x, row in enumerate(table):
         ax.bar(x, row["success_pct_mean"], 0.6, alpha=0.35)
-        for seed, value in row["success_pct_per_seed"].items():
+        for value, label in seed_labels(row["success_pct_per_seed"]).items():
             ax.plot(x, value, "ko", ms=4)
-            ax.annotate(f"seed {seed}", (x, value), xytext=(6, -3), textcoords="offset points", fontsize=7)
+            ax.annotate(label, (x, value), xytext=(6, -3), textcoords="offset points", fontsize=7)
     ax.set_xticks(range(len(table)), [f"{r['profile']}\n{r['mode']}" for r in table], fontsize=8)
     ax.set_ylim(0, 105)
     ax.set_ylabel("success %")

@@ -185,6 +185,11 @@ def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp
     assert "chunk_size" not in lines[-2]
 
 
+def test_seeds_at_one_rate_share_one_label_in_the_compare_figure():
+    compare = import_module("compare_profiles")
+    assert compare.seed_labels({3: 84.0, 2: 80.0, 1: 80.0}) == {80.0: "seeds 1, 2", 84.0: "seed 3"}
+
+
 def test_discordant_counts_each_sides_episodes_and_gives_the_exact_mcnemar_p():
     discordant = import_module("report").discordant
     a = [True, True, True, False, False, True]
