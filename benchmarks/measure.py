@@ -1,6 +1,7 @@
 """Measurement helpers shared by the benchmarks: real lerobot-train / lerobot-eval processes, their peak
 memory, per-step training time from LeRobot's own log, and `select_action` latency of a checkpoint."""
 
+import itertools
 import json
 import os
 import re
@@ -24,6 +25,7 @@ ENV = {
 # One torch thread: with a data-loading worker beside it this is the fastest split of 2 cores (142 ms per
 # step vs 190 ms with 2 threads), and two processes never fight over threads (which slows torch by 2-5x).
 ENV.setdefault("OMP_NUM_THREADS", "1")
+PSS_EVERY = 10  # run_tracked reads PSS every 10th sample (2 s)
 
 
 def record_expert_demos(
@@ -48,10 +50,12 @@ def record_expert_demos(
 
 
 def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None, append: bool = False) -> dict:
-    """Run `cmd`, tee its output to `log_path` (after what it holds if `append`), and sample the RSS of its
-    process tree every 0.2 s."""
+    """Run `cmd`, tee its output to `log_path` (after what it holds if `append`), and sample the memory of
+    its process tree: RSS every 0.2 s (the tree's sum, which counts pages the processes share once per
+    process, and the first process's own), PSS every `PSS_EVERY` samples (shared pages split between the
+    processes that map them, so the sum counts each once; reading it walks every mapping, hence less often)."""
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    peak = 0
+    peak = {"rss": 0, "main_rss": 0, "pss": 0}
     start = time.perf_counter()
     with open(log_path, "a" if append else "w") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=ENV, cwd=cwd)
@@ -59,11 +63,15 @@ def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None, append:
         stop = threading.Event()
 
         def sample():
-            nonlocal peak
-            while not stop.is_set():
+            for i in itertools.count():
+                if stop.is_set():
+                    return
                 try:
-                    rss = sum(p.memory_info().rss for p in [ps, *ps.children(recursive=True)])
-                    peak = max(peak, rss)
+                    tree = [ps, *ps.children(recursive=True)]
+                    rss = [p.memory_info().rss for p in tree]
+                    peak["rss"], peak["main_rss"] = max(peak["rss"], sum(rss)), max(peak["main_rss"], rss[0])
+                    if i % PSS_EVERY == 0:
+                        peak["pss"] = max(peak["pss"], sum(p.memory_full_info().pss for p in tree))
                 except psutil.Error:
                     pass
                 stop.wait(0.2)
@@ -76,7 +84,8 @@ def run_tracked(cmd: list[str], log_path: Path, cwd: Path | None = None, append:
     if returncode != 0:
         tail = log_path.read_text()[-3000:]
         raise RuntimeError(f"{Path(cmd[0]).name} exited with {returncode}; log {log_path}:\n{tail}")
-    return {"wall_s": time.perf_counter() - start, "peak_rss_mb": peak / 2**20}
+    mb = {f"peak_{k}_mb": v / 2**20 for k, v in peak.items()}
+    return {"wall_s": time.perf_counter() - start, **mb}
 
 
 def last_checkpoint(out_dir: Path) -> Path | None:

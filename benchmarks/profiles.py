@@ -311,6 +311,23 @@ PROFILES = {
     "cpu-ring-relative": replace(
         _CPU, name="cpu-ring-relative", tasks=("RingInsertion-v0",), train_seeds=(1, 2), object_offsets=True
     ),
+    # The two RingInsertion levers that each lifted QIL, together: the object offsets (`cpu-ring-relative`)
+    # and one HG-DAgger iteration (`cpu-ring-recovery`: a 4000-step QIL checkpoint drives, the expert takes
+    # over near the peg). Recoveries fixed the descent on the 30 demo layouts, not on new ones; the offsets
+    # hand the policy the ring-to-peg difference the expert corrects from, so its corrections could carry to
+    # new layouts. First the driver (QIL, seed 1, 4000 steps, with the offsets; also the offsets' effect at
+    # 4000 steps, `cpu-4k-ring`: 32 / 32% without), then QIL on demos + its recoveries for 12000 steps, as
+    # `cpu-ring-recovery` (28 / 34%) but with the offsets (`cpu-ring-relative` seed 1: 34 / 34%).
+    "cpu-4k-ring-relative": replace(
+        _CPU, name="cpu-4k-ring-relative", tasks=("RingInsertion-v0",), steps=4000, object_offsets=True
+    ),
+    "cpu-ring-relative-recovery": replace(
+        _CPU,
+        name="cpu-ring-relative-recovery",
+        tasks=("RingInsertion-v0",),
+        object_offsets=True,
+        recovery_from=("cpu-4k-ring-relative", 4000),
+    ),
     # The `cpu` table's settings with the env's `object_offsets` (the question of the two profiles above and
     # below at the table's 12000 steps and dropout 0.1): StackCubes and BoxLid here, RingInsertion's runs
     # pooled from `cpu-ring-relative`.

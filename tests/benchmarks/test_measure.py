@@ -1,0 +1,23 @@
+"""measure.run_tracked's memory sampling over a process tree."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
+
+from measure import run_tracked  # noqa: E402
+
+# A parent that allocates nothing and a child that touches 300 MB for 3 s (longer than the 2 s PSS period).
+_CHILD_HOLDS_300MB = """
+import subprocess, sys
+hold = 'import time; block = bytearray(b"x") * (300 * 2**20); time.sleep(3)'
+subprocess.run([sys.executable, "-c", hold], check=True)
+"""
+
+
+def test_run_tracked_counts_a_childs_memory_in_the_tree_but_not_in_the_main_process(tmp_path):
+    stats = run_tracked([sys.executable, "-c", _CHILD_HOLDS_300MB], tmp_path / "log.txt")
+    assert stats["peak_rss_mb"] > 300
+    assert stats["peak_pss_mb"] > 300
+    assert stats["peak_main_rss_mb"] < 200  # the parent's interpreter alone
+    assert stats["peak_pss_mb"] <= stats["peak_rss_mb"] + 1  # PSS never counts a page more than RSS does
