@@ -318,6 +318,8 @@ PROFILES = {
     # new layouts. First the driver (QIL, seed 1, 4000 steps, with the offsets; also the offsets' effect at
     # 4000 steps, `cpu-4k-ring`: 32 / 32% without), then QIL on demos + its recoveries for 12000 steps, as
     # `cpu-ring-recovery` (28 / 34%) but with the offsets (`cpu-ring-relative` seed 1: 34 / 34%).
+    # Measured: driver 40 / 40%; with its 84 recoveries 36 / 42% (9 / 8, 11 / 7 episodes against the offsets
+    # alone): no gain measured, ring picked 70 / 68% (82%). One seed.
     "cpu-4k-ring-relative": replace(
         _CPU, name="cpu-4k-ring-relative", tasks=("RingInsertion-v0",), steps=4000, object_offsets=True
     ),
