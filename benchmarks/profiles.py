@@ -321,7 +321,12 @@ PROFILES = {
     # Measured: driver 40 / 40%; with its 84 recoveries 36 / 42% (9 / 8, 11 / 7 episodes against the offsets
     # alone): no gain measured, ring picked 70 / 68% (82%). One seed.
     "cpu-4k-ring-relative": replace(
-        _CPU, name="cpu-4k-ring-relative", tasks=("RingInsertion-v0",), steps=4000, object_offsets=True
+        _CPU,
+        name="cpu-4k-ring-relative",
+        tasks=("RingInsertion-v0",),
+        steps=4000,
+        train_seeds=(1, 2),
+        object_offsets=True,
     ),
     "cpu-ring-relative-recovery": replace(
         _CPU,
