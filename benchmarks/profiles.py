@@ -325,7 +325,7 @@ PROFILES = {
         name="cpu-4k-ring-relative",
         tasks=("RingInsertion-v0",),
         steps=4000,
-        train_seeds=(1, 2),
+        train_seeds=(1, 2, 3),
         object_offsets=True,
     ),
     "cpu-ring-relative-recovery": replace(
