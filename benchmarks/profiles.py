@@ -319,7 +319,9 @@ PROFILES = {
     # 4000 steps, `cpu-4k-ring`: 32 / 32% without), then QIL on demos + its recoveries for 12000 steps, as
     # `cpu-ring-recovery` (28 / 34%) but with the offsets (`cpu-ring-relative` seed 1: 34 / 34%).
     # Measured: driver 40 / 40%; with its 84 recoveries 36 / 42% (9 / 8, 11 / 7 episodes against the offsets
-    # alone): no gain measured, ring picked 70 / 68% (82%). One seed.
+    # alone): no gain measured, ring picked 70 / 68% (82%). One seed. Training seeds 2 and 3 and ACT (`--policies
+    # act`) ask whether QIL's lead at 4000 steps holds. Measured over seeds 1-3: QIL 40, 32, 22% (both modes),
+    # ACT 28, 26, 22%: QIL level or ahead on each seed, 28 / 19 episodes pooled (p 0.24).
     "cpu-4k-ring-relative": replace(
         _CPU,
         name="cpu-4k-ring-relative",
