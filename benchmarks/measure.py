@@ -36,6 +36,7 @@ def record_expert_demos(
     obs_type: str,
     image_size: tuple[int, int] | None = None,
     object_offsets: bool = False,
+    action_type: str = "joint_pos",
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` into `root` with
     `lerobot-panda-record`; returns `root`."""
@@ -45,6 +46,7 @@ def record_expert_demos(
         cmd += ["--height", str(image_size[0]), "--width", str(image_size[1])]
     if object_offsets:
         cmd.append("--object-offsets")
+    cmd += ["--action-type", action_type]
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
     return root
 

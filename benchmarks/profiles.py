@@ -27,6 +27,7 @@ class Profile:
     image_size: tuple[int, int] | None = None
     device: str = "cpu"
     object_offsets: bool = False  # the panda env's `object_offsets` observations, for recording, training and eval
+    action_type: str = "joint_pos"  # the panda env's action space, for recording and eval (`grip_pose`: IK in the env)
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
     # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
@@ -329,6 +330,19 @@ PROFILES = {
         steps=4000,
         train_seeds=(1, 2, 3),
         object_offsets=True,
+    ),
+    # The same with the env's `grip_pose` actions (the grip site's x, y, z, yaw and the gripper, solved to joint
+    # targets by the env's IK, the experts' own) in place of joint targets. With the offsets, the pick's target
+    # is the ring's position and the insertion's is the peg's minus the ring's offset from the grip site: linear
+    # in the observation, where joint targets are those through the arm's inverse kinematics, which 30 layouts
+    # sample sparsely; and 4.5 mm of clearance is 4.5 mm of the output, not a few mrad spread over 7 joints.
+    "cpu-4k-ring-grip-pose": replace(
+        _CPU,
+        name="cpu-4k-ring-grip-pose",
+        tasks=("RingInsertion-v0",),
+        steps=4000,
+        object_offsets=True,
+        action_type="grip_pose",
     ),
     "cpu-ring-relative-recovery": replace(
         _CPU,

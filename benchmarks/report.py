@@ -126,6 +126,8 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
         data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps"
         data += f", `{' '.join(profile.recovery_args)}`)" if profile.recovery_args else ")"
     observations = f"{profile.obs_type}{' + object offsets' if profile.object_offsets else ''} observations"
+    if profile.action_type != "joint_pos":
+        observations += f", `{profile.action_type}` actions"
     lines = [
         f"### Profile `{profile.name}`: {observations}, {data}, "
         f"{profile.steps} steps x batch {profile.batch_size}, {table[0]['n_episodes'] if table else 0} eval episodes",

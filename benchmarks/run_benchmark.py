@@ -36,7 +36,14 @@ def record_demos(profile: Profile, task: str) -> Path:
     """The profile's demos of `task` (recorded once): the dataset root."""
     root = data_root(profile, task)
     return record_expert_demos(
-        root, task, profile.n_demos, profile.demo_seed, profile.obs_type, profile.image_size, profile.object_offsets
+        root,
+        task,
+        profile.n_demos,
+        profile.demo_seed,
+        profile.obs_type,
+        profile.image_size,
+        profile.object_offsets,
+        profile.action_type,
     )
 
 
@@ -70,6 +77,8 @@ def env_args(profile: Profile, task: str) -> list[str]:
         ]
     if profile.object_offsets:
         args.append("--env.object_offsets=true")
+    if profile.action_type != "joint_pos":
+        args.append(f"--env.action_type={profile.action_type}")
     return args
 
 

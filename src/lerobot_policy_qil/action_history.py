@@ -53,7 +53,10 @@ class StateToAction(nn.Module):
         stats = dataset_stats or {}
         if not dataset_stats:
             logging.debug("No dataset stats: history padding assumes state and action share a normalization.")
-        state = _affine(NormalizationMode(modes["STATE"]), stats.get("observation.state"), dim)
+        state_stats = stats.get("observation.state")
+        if config.robot_state_feature is None or config.robot_state_feature.shape[0] != dim:
+            state_stats = None  # actions that are not joint targets (a pose, say): the map goes unused
+        state = _affine(NormalizationMode(modes["STATE"]), state_stats, dim)
         action = _affine(NormalizationMode(modes["ACTION"]), stats.get("action"), dim)
         return cls(dim, state, action)
 

@@ -155,6 +155,20 @@ def test_out_of_range_targets_are_clipped(make_env):
     np.testing.assert_allclose(env.data.ctrl[7:9], 0.0)
 
 
+def test_grip_pose_actions_move_the_grip_site_there(make_env):
+    env = make_env(action_type="grip_pose")
+    env.reset(seed=0)
+    assert env.action_space.shape == (5,)
+    target = np.array([0.5, -0.1, 0.15])
+    for _ in range(40):  # a 2 s hold: the arm trails a jump of 20 cm for about 1.5 s
+        env.step(np.array([*target, 0.3, 1.0]))
+    np.testing.assert_allclose(env.privileged_state()["grip_pos"], target, atol=2e-3)
+    env.step(np.array([0.5, -0.1, -5.0, 0.3, 1.0]))  # below the table: z is clipped to 0
+    assert np.all(env.data.ctrl[:7] >= env.joint_limits[:, 0]) and np.all(env.data.ctrl[:7] <= env.joint_limits[:, 1])
+    with pytest.raises(ValueError, match=re.escape("Expected (5,), found (8,) (action_type 'grip_pose')")):
+        env.step(np.append(HOME_QPOS, 1.0))
+
+
 def test_agent_pos_reports_joints_and_gripper_opening(make_env):
     env = make_env()
     obs, _ = env.reset(seed=0)
@@ -174,6 +188,7 @@ def test_agent_pos_reports_joints_and_gripper_opening(make_env):
         ({"cameras": ("side",)}, "`cameras`"),
         ({"render_mode": "human"}, "`render_mode`"),
         ({"observation_width": 4}, "`observation_width`"),
+        ({"action_type": "ee_delta"}, "`action_type` 'ee_delta' is unknown"),
     ],
 )
 def test_bad_kwargs_name_the_field(kwargs, field):

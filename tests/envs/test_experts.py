@@ -46,6 +46,24 @@ def test_expert_solves_the_task(make_env, task, seed):
 
 
 @pytest.mark.parametrize("task", TASK_IDS)
+def test_grip_pose_actions_replay_the_joint_expert(make_env, task):
+    """With ``grip_pose`` the expert sends its grip-site targets and the env solves the IK the expert
+    solves with joint targets: the same episode, and each pose is where the joint targets put the grip."""
+    joint_env, pose_env = make_env(task), make_env(task, action_type="grip_pose")
+    joint_actions, _, _ = rollout(joint_env, 0)
+    pose_actions, _, info = rollout(pose_env, 0)
+    assert info["is_success"] and pose_actions.shape == (len(joint_actions), 5)
+    assert all(action in pose_env.action_space for action in pose_actions)
+    np.testing.assert_allclose(pose_env.agent_pos(), joint_env.agent_pos(), atol=1e-3)
+    ik = ArmIK(joint_env.model, rest_qpos=HOME_QPOS)
+    for joints, pose in zip(joint_actions, pose_actions, strict=True):
+        position, rotation = ik.site_pose(joints[:7])
+        np.testing.assert_allclose(position, pose[:3], atol=1e-3)
+        np.testing.assert_allclose(rotation, down_rotation(pose[3]), atol=1e-2)
+    np.testing.assert_array_equal(pose_actions[:, 4], joint_actions[:, 7])
+
+
+@pytest.mark.parametrize("task", TASK_IDS)
 def test_every_environment_state_dim_varies_over_demos(make_env, task):
     """Mean/std normalization divides by each dim's std over the dataset: a dim that is constant up to
     contact jitter (a resting object's height) would turn sub-millimetre noise into huge inputs."""

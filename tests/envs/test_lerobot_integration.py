@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 from tests.envs.helpers import VENV_BIN, run_cli, subprocess_env
@@ -95,6 +96,27 @@ def test_envconfig_object_offsets_reach_the_features_the_env_and_the_recorder():
     names = dataset_features("RingInsertion-v0", "state", 0, 0, object_offsets=True)["observation.environment_state"]
     assert names["shape"] == (20,) and names["names"][-1] == "red_ring_from_peg_top_z"
     assert PandaEnvConfig(task="RingInsertion-v0", obs_type="state").features["environment_state"].shape == (14,)
+
+
+def test_envconfig_action_type_reaches_the_features_the_env_and_the_recorder():
+    from lerobot.envs.factory import make_env
+    from lerobot_env_panda.configs import PandaEnvConfig
+    from lerobot_env_panda.record import dataset_features
+
+    with pytest.raises(ValueError, match="`action_type` 'ee' is unknown"):
+        PandaEnvConfig(action_type="ee")
+    assert PandaEnvConfig().features["action"].shape == (8,)
+    cfg = PandaEnvConfig(task="BoxLid-v0", obs_type="state", action_type="grip_pose")
+    assert cfg.features["action"].shape == (5,) and cfg.gym_kwargs["action_type"] == "grip_pose"
+    vec = make_env(cfg, n_envs=1)["panda"][0]
+    try:
+        vec.reset(seed=[0])
+        obs, *_ = vec.step(np.array([[0.5, 0.0, 0.3, 0.0, 1.0]], dtype=np.float32))
+        assert obs["agent_pos"].shape == (1, 8)
+    finally:
+        vec.close()
+    action = dataset_features("BoxLid-v0", "state", 0, 0, action_type="grip_pose")["action"]
+    assert action["shape"] == (5,) and action["names"][:4] == ["grip_x", "grip_y", "grip_z", "grip_yaw"]
 
 
 @pytest.mark.slow

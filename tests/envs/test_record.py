@@ -76,6 +76,23 @@ def test_state_dataset_replays_the_expert(state_dataset):
         obs, *_ = env.step(action)
 
 
+def test_grip_pose_dataset_holds_the_experts_poses(tmp_path):
+    from lerobot_env_panda.experts import make_expert
+    from lerobot_env_panda.panda_env import PandaEnv
+
+    root = tmp_path / "box_lid_pose"
+    run_cli(record_args(root, task="BoxLid-v0", episodes=1, extra=("--action-type", "grip_pose")))
+    ds = load(root)
+    assert ds.features["action"]["shape"] == (5,) and ds.features["action"]["names"][-1] == "gripper_command"
+    env = PandaEnv("BoxLid-v0", obs_type="state", action_type="grip_pose")
+    obs, _ = env.reset(seed=0)
+    expert = make_expert(env)
+    for index in range(5):
+        action = expert(obs)
+        np.testing.assert_allclose(ds[index]["action"].numpy(), action, atol=1e-6)
+        obs, *_ = env.step(action)
+
+
 def test_rerun_resumes_to_the_requested_count(state_dataset, tmp_path):
     root = tmp_path / "copy"
     subprocess.run(["cp", "-r", str(state_dataset), str(root)], check=True)
@@ -275,6 +292,7 @@ def test_root_that_is_not_a_dataset_is_refused(tmp_path):
         (["--task", "Foo-v0"], "`--task` 'Foo-v0' is unknown"),
         (["--episodes", "0"], "`--episodes` (0) must be >= 1"),
         (["--obs-type", "rgb"], "`--obs-type` 'rgb' is unknown"),
+        (["--action-type", "ee"], "`--action-type` 'ee' is unknown"),
         (["--repo-id", "noslash"], "`--repo-id` 'noslash' must look like 'user/name'"),
     ],
 )

@@ -125,6 +125,23 @@ def test_state_is_mapped_into_the_action_normalization():
     torch.testing.assert_close(mapping(state_norm), (raw + 1.0) / 0.5, atol=1e-5, rtol=1e-5)
 
 
+def test_actions_that_are_not_joint_targets_pad_the_history_with_the_mean_action():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    config = tiny_config(with_image=False, n_action_steps=1)
+    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (5,))}  # a grip pose, say
+    stats = {
+        "observation.state": {"mean": torch.full((8,), 1.0), "std": torch.full((8,), 2.0)},
+        "action": {"mean": torch.full((5,), -1.0), "std": torch.full((5,), 0.5)},
+    }
+    policy = QILPolicy(config, dataset_stats=stats).eval()
+    obs = observation(random_batch(config, batch_size=2))
+    assert torch.equal(policy._recent_actions(obs, batch_size=2), torch.zeros(2, 5, 5))
+    first = policy.select_action(obs)
+    assert first.shape == (2, 5)
+    torch.testing.assert_close(policy._recent_actions(obs, batch_size=2)[:, -1], first)
+
+
 @pytest.mark.parametrize("source", ["recent_actions", "prior"])
 def test_select_action_is_finite_in_both_latent_modes(source):
     policy = QILPolicy(tiny_config(latent_source=source)).eval()

@@ -6,7 +6,7 @@ shapes (images channel-last), ``features_map`` maps env keys to policy keys:
 
 | env key             | policy key                        | when                                  |
 |---------------------|-----------------------------------|---------------------------------------|
-| ``action``          | ``action`` (8)                    | always                                |
+| ``action``          | ``action`` (8, or 5 with ``grip_pose``)| always                           |
 | ``agent_pos``       | ``observation.state`` (8)         | always                                |
 | ``environment_state``| ``observation.environment_state``| ``obs_type`` ``state``/``pixels_state`` |
 | ``pixels/top``      | ``observation.images.top``        | ``obs_type`` with pixels              |
@@ -21,7 +21,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
-from lerobot_env_panda.panda_env import ACTION_DIM, CONTROL_HZ, OBS_TYPES
+from lerobot_env_panda.panda_env import ACTION_DIMS, ACTION_TYPES, CONTROL_HZ, OBS_TYPES
 from lerobot_env_panda.scene import CAMERAS
 from lerobot_env_panda.tasks import TASKS
 
@@ -42,6 +42,9 @@ class PandaEnvConfig(EnvConfig):
         observation_width: camera image width in pixels.
         object_offsets: ``environment_state`` also holds the moved object's offsets from the grip site
             and from its goal (see ``PandaEnv``); the dataset must have been recorded the same way.
+        action_type: ``joint_pos`` (default, the paper's: 7 arm joint targets and the gripper) or
+            ``grip_pose`` (the grip site's x, y, z, yaw and the gripper, solved by the env's IK); the
+            dataset must have been recorded with the same (``lerobot-panda-record --action-type``).
     """
 
     task: str | None = "StackCubes-v0"
@@ -52,9 +55,10 @@ class PandaEnvConfig(EnvConfig):
     observation_height: int = 128
     observation_width: int = 128
     object_offsets: bool = False
+    action_type: str = "joint_pos"
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIMS["joint_pos"],)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(8,)),
         }
     )
@@ -74,6 +78,9 @@ class PandaEnvConfig(EnvConfig):
             raise ValueError(f"`obs_type` {self.obs_type!r} is unknown; choose one of {OBS_TYPES}")
         if self.fps != CONTROL_HZ:
             raise ValueError(f"`fps` ({self.fps}) must equal the env control rate ({CONTROL_HZ})")
+        if self.action_type not in ACTION_TYPES:
+            raise ValueError(f"`action_type` {self.action_type!r} is unknown; choose one of {ACTION_TYPES}")
+        self.features[ACTION] = PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIMS[self.action_type],))
         if self.episode_length < 1:
             raise ValueError(f"`episode_length` ({self.episode_length}) must be >= 1")
         if self.obs_type in ("state", "pixels_state"):
@@ -96,5 +103,6 @@ class PandaEnvConfig(EnvConfig):
             "observation_width": self.observation_width,
             "observation_height": self.observation_height,
             "object_offsets": self.object_offsets,
+            "action_type": self.action_type,
             "max_episode_steps": self.episode_length,
         }

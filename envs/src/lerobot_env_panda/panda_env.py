@@ -1,9 +1,9 @@
 """``PandaEnv``: a Franka Panda on a table, one task, the Gymnasium and LeRobot env contract.
 
-## Action space
+## Action space (``action_type``)
 
-``Box(low, high, (8,), float32)``: absolute targets for the joint position actuators; the
-bounds are the arm joint ranges and [0, 1] for the gripper.
+``"joint_pos"`` (default, the paper's): ``Box(low, high, (8,), float32)``, absolute targets for
+the joint position actuators; the bounds are the arm joint ranges and [0, 1] for the gripper.
 
 | Index | Meaning                                   | Unit        | MJCF name                     |
 |-------|-------------------------------------------|-------------|-------------------------------|
@@ -12,8 +12,20 @@ bounds are the arm joint ranges and [0, 1] for the gripper.
 
 Arm targets outside the joint ranges are clipped to them (the stock actuator ranges are wider
 than the joint ranges) and the gripper command is clipped to [0, 1]; each finger actuator gets
-``0.04 * g`` metres. A non-finite action or one of the wrong shape raises ``ValueError``;
-an action outside the space's bounds is accepted and clipped.
+``0.04 * g`` metres.
+
+``"grip_pose"``: ``Box(low, high, (5,), float32)``, the grip site's target pose with the fingers
+pointing down, solved to arm joint targets by damped least-squares IK (``ArmIK``, warm-started at
+the previous step's solution, as the scripted experts do):
+
+| Index | Meaning                                   | Unit        | Bounds                        |
+|-------|-------------------------------------------|-------------|-------------------------------|
+| 0-2   | grip site position x, y, z (world frame)  | m           | x, y in [-1, 1], z in [0, 1]  |
+| 3     | yaw of the fingers about world z          | rad         | [-2 pi, 2 pi]                 |
+| 4     | gripper command, 0 = closed, 1 = open     | [0, 1]      |                               |
+
+Both: a non-finite action or one of the wrong shape raises ``ValueError``; an action outside the
+space's bounds is accepted and clipped.
 
 ## Observation space (``obs_type``)
 
@@ -38,6 +50,7 @@ open, 8 cm). ``environment_state`` is documented by each task's ``env_state_name
 | observation_height   | int             | 128                   | camera image height (pixels)                   |
 | cameras              | tuple[str, ...] | ``("top", "front")``  | cameras in ``pixels`` (subset of ``CAMERAS``)  |
 | object_offsets       | bool            | ``False``             | append the offsets to ``environment_state`` (*) |
+| action_type          | str             | ``"joint_pos"``       | one of ``ACTION_TYPES`` (action space above)   |
 
 (*) the moved object's offsets from the grip site and from its goal, ``offset_names`` of the task.
 
@@ -55,6 +68,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from lerobot_env_panda.kinematics import ArmIK, down_rotation
 from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS, FINGER_JOINTS, FINGER_MAX, GRIP_SITE, build_model
 from lerobot_env_panda.tasks import TASKS, Task, make_task
 
@@ -64,7 +78,11 @@ OBS_TYPES = ("pixels_agent_pos", "state", "pixels_state")
 CONTROL_HZ = 20
 PHYSICS_STEPS_PER_CONTROL = 25  # x 2 ms timestep = 50 ms
 HOME_QPOS = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 0.0, 0.0])  # hand above the table, fingers down
-ACTION_DIM = 8
+ACTION_TYPES = ("joint_pos", "grip_pose")
+ACTION_DIMS = {"joint_pos": 8, "grip_pose": 5}
+ACTION_DIM = ACTION_DIMS["joint_pos"]
+_GRIP_POSE_LOW = np.array([-1.0, -1.0, 0.0, -2 * np.pi, 0.0], dtype=np.float32)
+_GRIP_POSE_HIGH = np.array([1.0, 1.0, 1.0, 2 * np.pi, 1.0], dtype=np.float32)
 
 
 class PandaEnv(gym.Env):
@@ -81,9 +99,12 @@ class PandaEnv(gym.Env):
         observation_height: int = 128,
         cameras: tuple[str, ...] = CAMERAS,
         object_offsets: bool = False,
+        action_type: str = "joint_pos",
     ) -> None:
         if obs_type not in OBS_TYPES:
             raise ValueError(f"`obs_type` {obs_type!r} is unknown; choose one of {OBS_TYPES}")
+        if action_type not in ACTION_TYPES:
+            raise ValueError(f"`action_type` {action_type!r} is unknown; choose one of {ACTION_TYPES}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"`render_mode` {render_mode!r} is not supported; use 'rgb_array' or None")
         unknown = [cam for cam in cameras if cam not in CAMERAS]
@@ -99,6 +120,7 @@ class PandaEnv(gym.Env):
         self.task_description = self._task.instruction
         self.obs_type = obs_type
         self.object_offsets = object_offsets
+        self.action_type = action_type
         self.render_mode = render_mode
         self.cameras = tuple(cameras)
         self.observation_width = observation_width
@@ -114,9 +136,14 @@ class PandaEnv(gym.Env):
         self._frames: dict[str, np.ndarray] = {}
         self._achieved = dict.fromkeys(self._task.subtasks, False)
 
-        low = np.append(self.joint_limits[:, 0], 0.0).astype(np.float32)
-        high = np.append(self.joint_limits[:, 1], 1.0).astype(np.float32)
-        self.action_space = gym.spaces.Box(low, high, dtype=np.float32)
+        if action_type == "grip_pose":
+            self._ik = ArmIK(self.model, rest_qpos=HOME_QPOS)
+            self._ik_q = HOME_QPOS.copy()
+            self.action_space = gym.spaces.Box(_GRIP_POSE_LOW, _GRIP_POSE_HIGH, dtype=np.float32)
+        else:
+            low = np.append(self.joint_limits[:, 0], 0.0).astype(np.float32)
+            high = np.append(self.joint_limits[:, 1], 1.0).astype(np.float32)
+            self.action_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.observation_space = self._make_observation_space()
 
     # ----------------------------------------------------------------------------- spaces
@@ -145,20 +172,33 @@ class PandaEnv(gym.Env):
         self._task.randomize(self.model, self.data, self.np_random)
         mujoco.mj_forward(self.model, self.data)
         self._achieved = dict.fromkeys(self._task.subtasks, False)
+        if self.action_type == "grip_pose":
+            self._ik_q = HOME_QPOS.copy()
         return self._observation(), self._info(self._update_subtasks())
 
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=np.float64)
-        if action.shape != (ACTION_DIM,):
-            raise ValueError(f"Action dimension mismatch. Expected ({ACTION_DIM},), found {action.shape}")
+        dim = ACTION_DIMS[self.action_type]
+        if action.shape != (dim,):
+            raise ValueError(
+                f"Action dimension mismatch. Expected ({dim},), found {action.shape} (action_type {self.action_type!r})"
+            )
         if not np.all(np.isfinite(action)):
             raise ValueError(f"`action` must be finite, found {action.tolist()}")
-        self.data.ctrl[:7] = np.clip(action[:7], self.joint_limits[:, 0], self.joint_limits[:, 1])
-        self.data.ctrl[7:9] = FINGER_MAX * np.clip(action[7], 0.0, 1.0)
+        self.data.ctrl[:7] = np.clip(self._arm_targets(action), self.joint_limits[:, 0], self.joint_limits[:, 1])
+        self.data.ctrl[7:9] = FINGER_MAX * np.clip(action[-1], 0.0, 1.0)
         mujoco.mj_step(self.model, self.data, nstep=PHYSICS_STEPS_PER_CONTROL)
         success = self._update_subtasks()
         reward = float(sum(self._achieved.values()))
         return self._observation(), reward, success, False, self._info(success)
+
+    def _arm_targets(self, action: np.ndarray) -> np.ndarray:
+        """The 7 arm joint targets an action asks for (solved from the grip pose with ``grip_pose``)."""
+        if self.action_type == "joint_pos":
+            return action[:7]
+        pose = np.clip(action[:4], _GRIP_POSE_LOW[:4], _GRIP_POSE_HIGH[:4])
+        self._ik_q = self._ik.solve(self._ik_q, pose[:3], down_rotation(pose[3]))
+        return self._ik_q
 
     def render(self) -> np.ndarray | None:
         """The cameras side by side at observation size (reuses this step's frames if rendered)."""
@@ -228,4 +268,4 @@ class PandaEnv(gym.Env):
         return frames
 
 
-__all__ = ["PandaEnv", "TASKS", "OBS_TYPES", "CONTROL_HZ"]
+__all__ = ["PandaEnv", "TASKS", "OBS_TYPES", "ACTION_TYPES", "CONTROL_HZ"]

@@ -1,7 +1,8 @@
 """``lerobot-panda-record``: roll out a scripted expert and write a LeRobotDataset (v3).
 
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
-        --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--push-to-hub]
+        --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--object-offsets] \\
+        [--action-type joint_pos] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
 ``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` with each
@@ -39,7 +40,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_env_panda.experts import make_expert
-from lerobot_env_panda.panda_env import CONTROL_HZ, OBS_TYPES, PandaEnv
+from lerobot_env_panda.panda_env import ACTION_TYPES, CONTROL_HZ, OBS_TYPES, PandaEnv
 from lerobot_env_panda.record_commit import (
     STATE_FILE,
     UnrepairableRootError,
@@ -58,6 +59,10 @@ from lerobot_env_panda.tasks import TASKS
 logger = logging.getLogger(__name__)
 
 JOINT_NAMES = [name.removeprefix("robot:panda0_") for name in ARM_JOINTS]
+ACTION_NAMES = {
+    "joint_pos": [*JOINT_NAMES, "gripper_command"],
+    "grip_pose": ["grip_x", "grip_y", "grip_z", "grip_yaw", "gripper_command"],
+}
 ROBOT_TYPE = "franka_panda_sim"
 
 
@@ -66,12 +71,13 @@ class RecorderError(Exception):
 
 
 def dataset_features(
-    task: str, obs_type: str, width: int, height: int, object_offsets: bool = False
+    task: str, obs_type: str, width: int, height: int, object_offsets: bool = False, action_type: str = "joint_pos"
 ) -> dict[str, dict]:
-    """LeRobotDataset features for a task recorded with ``obs_type`` (and ``object_offsets``)."""
+    """LeRobotDataset features for a task recorded with ``obs_type`` (``object_offsets``, ``action_type``)."""
+    action_names = ACTION_NAMES[action_type]
     features: dict[str, dict] = {
         "observation.state": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_opening"]},
-        "action": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_command"]},
+        "action": {"dtype": "float32", "shape": (len(action_names),), "names": action_names},
     }
     if obs_type in ("state", "pixels_state"):
         names = list(TASKS[task].state_names(object_offsets))
@@ -209,7 +215,9 @@ def reopen(repo_id: str, staging: Path, datasets_cache: Path) -> LeRobotDataset:
 
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
-    features = dataset_features(args.task, args.obs_type, args.width, args.height, args.object_offsets)
+    features = dataset_features(
+        args.task, args.obs_type, args.width, args.height, args.object_offsets, args.action_type
+    )
     with StopFlag() as stop:
         state = open_dataset(args, features)
         staging = stage(args.root)
@@ -231,6 +239,7 @@ def record_through(
         observation_width=args.width,
         observation_height=args.height,
         object_offsets=args.object_offsets,
+        action_type=args.action_type,
     )
     start_count = dataset.meta.total_episodes
     started = time.perf_counter()
@@ -282,6 +291,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="environment_state also holds the moved object's offsets from the grip site and from its goal",
     )
+    parser.add_argument(
+        "--action-type",
+        default="joint_pos",
+        help=f"one of {ACTION_TYPES}: joint targets (the paper's) or the grip site's pose, solved by the env's IK",
+    )
     parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
     parser.add_argument("--push-to-hub", action="store_true", help="push the dataset to the Hub at the end")
     args = parser.parse_args(argv)
@@ -289,6 +303,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(f"`--task` {args.task!r} is unknown; choose one of {sorted(TASKS)}")
     if args.obs_type not in OBS_TYPES:
         parser.error(f"`--obs-type` {args.obs_type!r} is unknown; choose one of {OBS_TYPES}")
+    if args.action_type not in ACTION_TYPES:
+        parser.error(f"`--action-type` {args.action_type!r} is unknown; choose one of {ACTION_TYPES}")
     if args.episodes < 1:
         parser.error(f"`--episodes` ({args.episodes}) must be >= 1")
     if not re.fullmatch(r"[\w.-]+/[\w.-]+", args.repo_id):

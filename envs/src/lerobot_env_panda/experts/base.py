@@ -70,7 +70,7 @@ def smoothstep(t: float) -> float:
 
 
 class WaypointExpert:
-    """Callable ``expert(obs) -> action`` that plays a list of phases on one env.
+    """Callable ``expert(obs) -> action`` that plays a list of phases on one env, in its ``action_type``.
 
     Build it right after ``env.reset``; it reads the env's privileged state, not ``obs``.
     After the last phase it keeps sending the final action. To take over an episode part way (from
@@ -112,7 +112,10 @@ class WaypointExpert:
             else:
                 self.pose = self._end(s)
             self.gripper = self._grip_start + t * (phase.gripper - self._grip_start)
-            self.q = self.ik.solve(self.q, self.pose.pos, down_rotation(self.pose.yaw))
+            if self.env.action_type == "joint_pos":
+                self.q = self.ik.solve(self.q, self.pose.pos, down_rotation(self.pose.yaw))
+        if self.env.action_type == "grip_pose":  # the env solves the same IK from the pose
+            return np.array([*self.pose.pos, self.pose.yaw, self.gripper], dtype=np.float32)
         return np.append(self.q, self.gripper).astype(np.float32)
 
     def _begin_next_phase(self) -> None:
