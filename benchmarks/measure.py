@@ -191,6 +191,14 @@ def checkpoint_object_offsets(checkpoint: Path | str, task: str) -> bool:
     return dim == len(TASKS[task].state_names(object_offsets=True))
 
 
+def checkpoint_action_type(checkpoint: Path | str) -> str:
+    """The panda env's `action_type` a checkpoint was trained on, from its action's length."""
+    from lerobot_env_panda.panda_env import ACTION_DIMS
+
+    dim = checkpoint_config(checkpoint)["output_features"]["action"]["shape"][0]
+    return next(name for name, d in ACTION_DIMS.items() if d == dim)
+
+
 def open_loop_predictor(checkpoint: Path | str, ds, frames: list[dict]):
     """(observations, predict): the frames' observations stacked into a raw batch, and a function from such a
     batch to the checkpoint's unnormalized (N, chunk, A) chunks through LeRobot's processors. QIL predicts

@@ -68,7 +68,7 @@ def near_peg(height: float) -> Handover:
 
     def ready(action: np.ndarray, info: dict, state: dict) -> bool:
         above = state["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP
-        held = info["subtasks"]["ring_picked"] and action[7] < CLOSED
+        held = info["subtasks"]["ring_picked"] and action[-1] < CLOSED
         return held and above <= height and offset(state, "peg_pos") < NEAR_AXIS
 
     return Handover(f"handover at {1000 * height:g} mm", "lower", 80, ready)
@@ -78,7 +78,7 @@ def at_grasp() -> Handover:
     """The open hand coming down near the ring before it is picked (133 expert steps)."""
 
     def ready(action: np.ndarray, info: dict, state: dict) -> bool:
-        reaching = not info["subtasks"]["ring_picked"] and action[7] >= CLOSED
+        reaching = not info["subtasks"]["ring_picked"] and action[-1] >= CLOSED
         return reaching and state["grip_pos"][2] < GRASP_HANDOVER_Z and offset(state, "grip_pos") < NEAR_RING
 
     return Handover("handover at the grasp", "descend", 150, ready)
@@ -102,7 +102,7 @@ def handover_episode(policy, pre, post, env, seed: int, handover: Handover) -> d
         return {"seed": seed, "outcome": "never ready for the handover", "frames": []}
     # The expert's phases plan from where the ring (or the hand) really is when each begins.
     phases = phases_from(ring_insertion_phases(), handover.phase)
-    expert = WaypointExpert(env.unwrapped, phases, gripper=float(action[7]))
+    expert = WaypointExpert(env.unwrapped, phases, gripper=float(action[-1]))
     frames, success = play(env.unwrapped, expert, obs, handover.steps)
     outcome = "recovered" if success else "expert failed"
     start = {"ring_to_peg_mm": 1000 * offset(state, "peg_pos"), "hand_to_ring_mm": 1000 * offset(state, "grip_pos")}

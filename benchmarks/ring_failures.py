@@ -83,7 +83,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
     for action, info, state, _ in steps(policy, pre, post, env, seed):
         offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
         above = 1000 * float(state["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP)
-        if not (info["subtasks"]["ring_picked"] and action[7] < CLOSED):
+        if not (info["subtasks"]["ring_picked"] and action[-1] < CLOSED):
             continue
         path.append((round(offset, 2), round(above, 2)))
         if above > 0:
@@ -95,7 +95,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         outcome = "inserted"
     elif not info["subtasks"]["ring_picked"]:
         outcome = "not picked"
-    elif action[7] < CLOSED:
+    elif action[-1] < CLOSED:
         outcome = "held at time-out"
     else:
         outcome = "stuck on the peg" if final_offset < 1000 * RING_INNER else "dropped off the peg"

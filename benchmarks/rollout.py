@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from lerobot.envs.utils import preprocess_observation
 from lerobot_env_panda.configs import PandaEnvConfig
-from measure import checkpoint_object_offsets, load_checkpoint
+from measure import checkpoint_action_type, checkpoint_object_offsets, load_checkpoint
 from tqdm import tqdm
 
 
@@ -39,8 +39,13 @@ def roll_out_sets(
 ) -> dict[str, list[dict]]:
     """Load the checkpoint (trained on `task`, state observations) and the env once and run
     `episode(policy, pre, post, env, seed)` for every seed of every set; `env_task` swaps in a variant
-    of `task`'s scene (the same observations, with the object offsets if the checkpoint was trained on them)."""
-    env_cfg = PandaEnvConfig(task=task, obs_type="state", object_offsets=checkpoint_object_offsets(checkpoint, task))
+    of `task`'s scene (the same observations and actions as the checkpoint was trained on)."""
+    env_cfg = PandaEnvConfig(
+        task=task,
+        obs_type="state",
+        object_offsets=checkpoint_object_offsets(checkpoint, task),
+        action_type=checkpoint_action_type(checkpoint),
+    )
     policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **(overrides or {})}, env_cfg=env_cfg)
     env = gym.make(f"lerobot_env_panda/{task}", task=env_task or task, **env_cfg.gym_kwargs)
     try:

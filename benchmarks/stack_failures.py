@@ -42,7 +42,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
     release_offset, info, state = None, {}, {}
     for action, info, state, _ in steps(policy, pre, post, env, seed):
         lifted = state["pick_pos"][2] > LIFTED_Z
-        if release_offset is None and info["subtasks"]["cube_grasped"] and action[7] > 0.5 and lifted:
+        if release_offset is None and info["subtasks"]["cube_grasped"] and action[-1] > 0.5 and lifted:
             release_offset = 100 * float(np.linalg.norm(state["pick_pos"][:2] - state["base_pos"][:2]))
     if info["is_success"]:
         outcome = "stacked"

@@ -21,3 +21,14 @@ def test_run_tracked_counts_a_childs_memory_in_the_tree_but_not_in_the_main_proc
     assert stats["peak_pss_mb"] > 300
     assert stats["peak_main_rss_mb"] < 200  # the parent's interpreter alone
     assert stats["peak_pss_mb"] <= stats["peak_rss_mb"] + 1  # PSS never counts a page more than RSS does
+
+
+def test_checkpoint_action_type_follows_the_action_length(tmp_path):
+    import json
+
+    from measure import checkpoint_action_type
+
+    for dim, expected in ((8, "joint_pos"), (5, "grip_pose")):
+        config = {"output_features": {"action": {"type": "ACTION", "shape": [dim]}}}
+        (tmp_path / "config.json").write_text(json.dumps(config))
+        assert checkpoint_action_type(tmp_path) == expected

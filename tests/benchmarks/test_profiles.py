@@ -20,3 +20,11 @@ def test_replacing_an_argument_the_profile_lacks_is_refused():
     profiles = import_module("profiles")
     with pytest.raises(ValueError, match="chunk_size=30"):
         profiles._replace_arg(("--steps=10",), "--policy.chunk_size=30", "--policy.chunk_size=40")
+
+
+def test_a_grip_pose_profile_records_and_evaluates_in_that_action_space():
+    from profiles import PROFILES
+    from run_benchmark import env_args
+
+    assert "--env.action_type=grip_pose" in env_args(PROFILES["cpu-4k-ring-grip-pose"], "RingInsertion-v0")
+    assert not any(a.startswith("--env.action_type") for a in env_args(PROFILES["cpu"], "RingInsertion-v0"))
