@@ -341,6 +341,7 @@ PROFILES = {
         name="cpu-4k-ring-grip-pose",
         tasks=("RingInsertion-v0",),
         steps=4000,
+        train_seeds=(1, 2),
         object_offsets=True,
         action_type="grip_pose",
     ),
