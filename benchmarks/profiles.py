@@ -336,6 +336,8 @@ PROFILES = {
     # is the ring's position and the insertion's is the peg's minus the ring's offset from the grip site: linear
     # in the observation, where joint targets are those through the arm's inverse kinematics, which 30 layouts
     # sample sparsely; and 4.5 mm of clearance is 4.5 mm of the output, not a few mrad spread over 7 joints.
+    # Measured (seeds 1, 2): QIL 24, 22% (40, 32% with joint targets; 8 / 21 episodes, p 0.02), ACT 24, 30%
+    # (28, 26%; 17 / 17): no gain for either, and the aim on new layouts is no better (benchmarks/README).
     "cpu-4k-ring-grip-pose": replace(
         _CPU,
         name="cpu-4k-ring-grip-pose",
