@@ -58,7 +58,6 @@ class PandaEnvConfig(EnvConfig):
     action_type: str = "joint_pos"
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIMS["joint_pos"],)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(8,)),
         }
     )

@@ -78,8 +78,14 @@ OBS_TYPES = ("pixels_agent_pos", "state", "pixels_state")
 CONTROL_HZ = 20
 PHYSICS_STEPS_PER_CONTROL = 25  # x 2 ms timestep = 50 ms
 HOME_QPOS = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 0.0, 0.0])  # hand above the table, fingers down
-ACTION_TYPES = ("joint_pos", "grip_pose")
-ACTION_DIMS = {"joint_pos": 8, "grip_pose": 5}
+JOINT_NAMES = tuple(name.removeprefix("robot:panda0_") for name in ARM_JOINTS)
+# The action's entries per action type; its length and the recorder's feature names follow from them.
+ACTION_NAMES = {
+    "joint_pos": (*JOINT_NAMES, "gripper_command"),
+    "grip_pose": ("grip_x", "grip_y", "grip_z", "grip_yaw", "gripper_command"),
+}
+ACTION_TYPES = tuple(ACTION_NAMES)
+ACTION_DIMS = {name: len(entries) for name, entries in ACTION_NAMES.items()}
 ACTION_DIM = ACTION_DIMS["joint_pos"]
 _GRIP_POSE_LOW = np.array([-1.0, -1.0, 0.0, -2 * np.pi, 0.0], dtype=np.float32)
 _GRIP_POSE_HIGH = np.array([1.0, 1.0, 1.0, 2 * np.pi, 1.0], dtype=np.float32)

@@ -40,7 +40,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_env_panda.experts import make_expert
-from lerobot_env_panda.panda_env import ACTION_TYPES, CONTROL_HZ, OBS_TYPES, PandaEnv
+from lerobot_env_panda.panda_env import ACTION_NAMES, ACTION_TYPES, CONTROL_HZ, JOINT_NAMES, OBS_TYPES, PandaEnv
 from lerobot_env_panda.record_commit import (
     STATE_FILE,
     UnrepairableRootError,
@@ -53,16 +53,11 @@ from lerobot_env_panda.record_commit import (
     stage,
     write_json_atomically,
 )
-from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS
+from lerobot_env_panda.scene import CAMERAS
 from lerobot_env_panda.tasks import TASKS
 
 logger = logging.getLogger(__name__)
 
-JOINT_NAMES = [name.removeprefix("robot:panda0_") for name in ARM_JOINTS]
-ACTION_NAMES = {
-    "joint_pos": [*JOINT_NAMES, "gripper_command"],
-    "grip_pose": ["grip_x", "grip_y", "grip_z", "grip_yaw", "gripper_command"],
-}
 ROBOT_TYPE = "franka_panda_sim"
 
 
@@ -74,7 +69,7 @@ def dataset_features(
     task: str, obs_type: str, width: int, height: int, object_offsets: bool = False, action_type: str = "joint_pos"
 ) -> dict[str, dict]:
     """LeRobotDataset features for a task recorded with ``obs_type`` (``object_offsets``, ``action_type``)."""
-    action_names = ACTION_NAMES[action_type]
+    action_names = list(ACTION_NAMES[action_type])
     features: dict[str, dict] = {
         "observation.state": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_opening"]},
         "action": {"dtype": "float32", "shape": (len(action_names),), "names": action_names},
