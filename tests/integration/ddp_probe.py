@@ -1,13 +1,19 @@
 """Runs LeRobot's real `lerobot-train` main under `accelerate launch`, and after every optimizer step writes
 this rank's QIL codebook to `$QIL_PROBE_DIR/codebook_rank<r>.pt`, so a test can compare the ranks."""
 
+import faulthandler
 import os
 import sys
 
 import torch
+from accelerate import Accelerator
 from lerobot.scripts import lerobot_train
 
+# A rank that hangs prints every thread's stack and exits, so the test fails with a stack instead of a timeout.
+faulthandler.dump_traceback_later(int(os.environ.get("QIL_PROBE_HANG_S", "240")), exit=True)
+
 _update_policy = lerobot_train.update_policy
+_end_training = Accelerator.end_training
 
 
 def update_and_dump(train_metrics, policy, batch, optimizer, *args, **kwargs):
@@ -20,6 +26,17 @@ def update_and_dump(train_metrics, policy, batch, optimizer, *args, **kwargs):
     return out
 
 
+def end_training_and_exit(self):
+    # Freeing the DDP model after its gloo group is destroyed deadlocks now and then in torch's teardown (seen
+    # once in ~80 two-process runs here, and once in CI; pytorch/pytorch#75097 reports the same). Everything the
+    # tests check is written by now, so the probe leaves right after LeRobot's last collective.
+    _end_training(self)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
+
+
 lerobot_train.update_policy = update_and_dump
+Accelerator.end_training = end_training_and_exit
 sys.argv[0] = "lerobot-train"
 lerobot_train.main()

@@ -12,13 +12,18 @@ from tests.conftest import TINY_POLICY_ARGS, VENV_BIN
 pytestmark = pytest.mark.slow
 
 
-def accelerate(args: list[str], probe_dir, timeout=600) -> subprocess.CompletedProcess:
+def accelerate(args: list[str], probe_dir, timeout=420) -> subprocess.CompletedProcess:
     env = {**os.environ, "WANDB_MODE": "disabled", "QIL_PROBE_DIR": str(probe_dir), "OMP_NUM_THREADS": "1"}
     # `--cpu` alone picks accelerate's MPI launcher (one process without mpirun); `--multi_gpu` runs torchrun,
     # which on a machine without CUDA gives two CPU processes on the gloo backend.
     cmd = [str(VENV_BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1"]
     cmd += ["--mixed_precision", "no", "--dynamo_backend", "no", *args]
-    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+    try:
+        result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+    except subprocess.TimeoutExpired as hung:
+        # The probe's own watchdog should have fired first: show what the ranks last printed.
+        stderr = hung.stderr.decode(errors="replace") if isinstance(hung.stderr, bytes) else hung.stderr or ""
+        pytest.fail(f"accelerate launch hung for {timeout} s:\n{stderr[-5000:]}")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-5000:]
     return result
 
