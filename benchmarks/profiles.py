@@ -6,6 +6,7 @@ batch size, seeds); QIL adds only its own quantizer fields.
 
 import json
 from dataclasses import dataclass, field, replace
+from functools import reduce
 
 TASKS = ("StackCubes-v0", "BoxLid-v0", "RingInsertion-v0")
 
@@ -346,6 +347,26 @@ PROFILES = {
         train_seeds=(1, 2),
         object_offsets=True,
         action_type="grip_pose",
+    ),
+    # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
+    # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
+    # is limited by capacity. Run pending.
+    "cpu-4k-ring-wide": replace(
+        _CPU,
+        name="cpu-4k-ring-wide",
+        tasks=("RingInsertion-v0",),
+        steps=4000,
+        train_seeds=(1,),
+        object_offsets=True,
+        shared_args=reduce(
+            lambda args, swap: _replace_arg(args, *swap),
+            (
+                ("--policy.dim_model=128", "--policy.dim_model=256"),
+                ("--policy.n_heads=4", "--policy.n_heads=8"),
+                ("--policy.dim_feedforward=512", "--policy.dim_feedforward=1024"),
+            ),
+            _SMALL,
+        ),
     ),
     "cpu-ring-relative-recovery": replace(
         _CPU,
