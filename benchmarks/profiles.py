@@ -350,7 +350,7 @@ PROFILES = {
     ),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
-    # is limited by capacity. Run pending.
+    # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), 464 ms/step.
     "cpu-4k-ring-wide": replace(
         _CPU,
         name="cpu-4k-ring-wide",
