@@ -27,9 +27,9 @@ def update_and_dump(train_metrics, policy, batch, optimizer, *args, **kwargs):
 
 
 def end_training_and_exit(self):
-    # Freeing the DDP model after its gloo group is destroyed deadlocks now and then in torch's teardown (seen
-    # once in ~90 two-process runs here, and once in CI; pytorch/pytorch#75097 reports the same). Everything the
-    # tests check is written by now, so the probe leaves right after LeRobot's last collective.
+    # Once in ~90 two-process runs here, and once in CI, a rank hung after this call, while `train()`'s locals
+    # (the DDP model, the last users of the destroyed gloo group) were freed; pytorch/pytorch#75097 reports such
+    # teardown hangs. Everything the tests check is written by now, so the probe leaves here.
     _end_training(self)
     sys.stdout.flush()
     sys.stderr.flush()
