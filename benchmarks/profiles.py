@@ -350,7 +350,8 @@ PROFILES = {
     ),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
-    # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), 464 ms/step.
+    # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), ACT 4% (28%;
+    # 2 / 14, p 0.004), 464 and 477 ms/step: neither gains.
     "cpu-4k-ring-wide": replace(
         _CPU,
         name="cpu-4k-ring-wide",
