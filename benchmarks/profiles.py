@@ -6,7 +6,6 @@ batch size, seeds); QIL adds only its own quantizer fields.
 
 import json
 from dataclasses import dataclass, field, replace
-from functools import reduce
 
 TASKS = ("StackCubes-v0", "BoxLid-v0", "RingInsertion-v0")
 
@@ -128,11 +127,17 @@ _DEMO = replace(
 )
 
 
+def _replace_args(args: tuple[str, ...], swaps: dict[str, str]) -> tuple[str, ...]:
+    """`args` with each key of `swaps` replaced by its value; a profile must not silently keep an old value."""
+    for old in swaps:
+        if old not in args:
+            raise ValueError(f"{old} is not among {args}")
+    return tuple(swaps.get(a, a) for a in args)
+
+
 def _replace_arg(args: tuple[str, ...], old: str, new: str) -> tuple[str, ...]:
-    """`args` with `old` replaced by `new`; a profile must not silently keep `old`'s value."""
-    if old not in args:
-        raise ValueError(f"{old} is not among {args}")
-    return tuple(new if a == old else a for a in args)
+    """`args` with `old` replaced by `new` (see `_replace_args`)."""
+    return _replace_args(args, {old: new})
 
 
 def _with_shared_arg(base: Profile, old: str, new: str, **fields) -> Profile:
@@ -359,14 +364,13 @@ PROFILES = {
         steps=4000,
         train_seeds=(1,),
         object_offsets=True,
-        shared_args=reduce(
-            lambda args, swap: _replace_arg(args, *swap),
-            (
-                ("--policy.dim_model=128", "--policy.dim_model=256"),
-                ("--policy.n_heads=4", "--policy.n_heads=8"),
-                ("--policy.dim_feedforward=512", "--policy.dim_feedforward=1024"),
-            ),
+        shared_args=_replace_args(
             _SMALL,
+            {
+                "--policy.dim_model=128": "--policy.dim_model=256",
+                "--policy.n_heads=4": "--policy.n_heads=8",
+                "--policy.dim_feedforward=512": "--policy.dim_feedforward=1024",
+            },
         ),
     ),
     "cpu-ring-relative-recovery": replace(
