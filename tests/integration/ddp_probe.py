@@ -10,7 +10,7 @@ from accelerate import Accelerator
 from lerobot.scripts import lerobot_train
 
 # A rank that hangs prints every thread's stack and exits, so the test fails with a stack instead of a timeout.
-faulthandler.dump_traceback_later(int(os.environ.get("QIL_PROBE_HANG_S", "240")), exit=True)
+faulthandler.dump_traceback_later(240, exit=True)
 
 _update_policy = lerobot_train.update_policy
 _end_training = Accelerator.end_training
