@@ -37,6 +37,7 @@ def record_expert_demos(
     image_size: tuple[int, int] | None = None,
     object_offsets: bool = False,
     action_type: str = "joint_pos",
+    sort_distractors: bool = False,
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` into `root` with
     `lerobot-panda-record`; returns `root`."""
@@ -46,6 +47,8 @@ def record_expert_demos(
         cmd += ["--height", str(image_size[0]), "--width", str(image_size[1])]
     if object_offsets:
         cmd.append("--object-offsets")
+    if sort_distractors:
+        cmd.append("--sort-distractors")
     cmd += ["--action-type", action_type]
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
     return root

@@ -28,6 +28,7 @@ class Profile:
     device: str = "cpu"
     object_offsets: bool = False  # the panda env's `object_offsets` observations, for recording, training and eval
     action_type: str = "joint_pos"  # the panda env's action space, for recording and eval (`grip_pose`: IK in the env)
+    sort_distractors: bool = False  # the panda env's `sort_distractors` observations, for recording, training and eval
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
     # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
@@ -372,6 +373,20 @@ PROFILES = {
                 "--policy.dim_feedforward=512": "--policy.dim_feedforward=1024",
             },
         ),
+    ),
+    # `cpu-4k-ring-relative` with the env's `sort_distractors`: the green and blue rings (and stands) listed by
+    # position, not colour. Every RingInsertion checkpoint so far missed the pick on the same 13 of the 50
+    # evaluation layouts, 7 of them the ring arrangement 3 of the 30 demos show; swapping the green and blue
+    # rings in the observation alone (`ring_arrangements.py --swap`) made them pick there. By position, 9
+    # arrangements matter where by colour the demos had to cover 36.
+    "cpu-4k-ring-sorted": replace(
+        _CPU,
+        name="cpu-4k-ring-sorted",
+        tasks=("RingInsertion-v0",),
+        steps=4000,
+        train_seeds=(1, 2, 3),
+        object_offsets=True,
+        sort_distractors=True,
     ),
     "cpu-ring-relative-recovery": replace(
         _CPU,

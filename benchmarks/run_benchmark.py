@@ -44,6 +44,7 @@ def record_demos(profile: Profile, task: str) -> Path:
         profile.image_size,
         profile.object_offsets,
         profile.action_type,
+        profile.sort_distractors,
     )
 
 
@@ -79,6 +80,8 @@ def env_args(profile: Profile, task: str) -> list[str]:
         args.append("--env.object_offsets=true")
     if profile.action_type != "joint_pos":
         args.append(f"--env.action_type={profile.action_type}")
+    if profile.sort_distractors:
+        args.append("--env.sort_distractors=true")
     return args
 
 

@@ -98,6 +98,22 @@ def test_envconfig_object_offsets_reach_the_features_the_env_and_the_recorder():
     assert PandaEnvConfig(task="RingInsertion-v0", obs_type="state").features["environment_state"].shape == (14,)
 
 
+def test_envconfig_sort_distractors_reaches_the_env_and_the_recorder():
+    from lerobot.envs.factory import make_env
+    from lerobot_env_panda.configs import PandaEnvConfig
+    from lerobot_env_panda.record import dataset_features
+
+    cfg = PandaEnvConfig(task="RingInsertion-v0", obs_type="state", sort_distractors=True)
+    vec = make_env(cfg, n_envs=1)["panda"][0]
+    try:
+        vec.reset(seed=[0])
+        assert vec.envs[0].unwrapped.sort_distractors
+    finally:
+        vec.close()
+    names = dataset_features("RingInsertion-v0", "state", 0, 0, sort_distractors=True)
+    assert names["observation.environment_state"]["names"][6:8] == ["near_other_ring_pos_x", "near_other_ring_pos_y"]
+
+
 def test_envconfig_action_type_reaches_the_features_the_env_and_the_recorder():
     from lerobot.envs.factory import make_env
     from lerobot_env_panda.configs import PandaEnvConfig

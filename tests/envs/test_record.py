@@ -279,6 +279,16 @@ def test_incompatible_root_is_refused_untouched(state_dataset, change, message):
     assert sorted(p.stat().st_mtime_ns for p in state_dataset.rglob("*") if p.is_file()) == before
 
 
+def test_root_recorded_with_distractors_by_colour_refuses_them_by_position(tmp_path):
+    root = tmp_path / "ring"
+    run_cli(record_args(root, "RingInsertion-v0", episodes=1))
+    before = sorted(p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file())
+    result = run_cli(record_args(root, "RingInsertion-v0", 2, extra=("--sort-distractors",)), check=False)
+    assert result.returncode == 2 and "incompatible dataset" in result.stderr
+    assert "near_other_ring_pos_x" in result.stderr
+    assert sorted(p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()) == before
+
+
 def test_root_that_is_not_a_dataset_is_refused(tmp_path):
     (tmp_path / "notes.txt").write_text("keep me")
     result = run_cli(record_args(tmp_path), check=False)

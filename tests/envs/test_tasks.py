@@ -154,6 +154,40 @@ def test_ring_offsets_in_the_environment_state_follow_the_ring(make_env):
     assert np.linalg.norm(from_grip) > 0.05, "the hand is at home, far from the ring"
 
 
+def _swap_distractors(env) -> None:
+    """Swap the green and blue rings' places, and the green and blue stands'."""
+    rings = [env.data.xpos[env.model.body(f"ring_{c}").id].copy() for c in ("green", "blue")]
+    set_free_body(env, "ring_green", rings[1])
+    set_free_body(env, "ring_blue", rings[0])
+    ids = [env.model.body(f"stand_{c}").id for c in ("green", "blue")]
+    env.model.body_pos[ids] = env.model.body_pos[ids[::-1]].copy()
+    mujoco.mj_forward(env.model, env.data)
+
+
+def test_sorted_distractors_make_swapped_colours_the_same_observation(make_env):
+    by_colour, by_position = make_env("RingInsertion-v0"), make_env("RingInsertion-v0", sort_distractors=True)
+    for env in (by_colour, by_position):
+        env.reset(seed=0)
+    before = by_colour._observation()["environment_state"], by_position._observation()["environment_state"]
+    np.testing.assert_array_equal(before[1][:6], before[0][:6])  # the red ring and stand stay first
+    names = by_position.task_spec.state_names(object_offsets=False, sort_distractors=True)
+    xs = [before[1][names.index(f"{obj}_pos_x")] for obj in ("near_other_ring", "far_other_ring")]
+    assert xs[0] < xs[1] and sorted(xs) == sorted(before[0][[6, 8]])
+    for env in (by_colour, by_position):
+        _swap_distractors(env)
+    after = by_colour._observation()["environment_state"], by_position._observation()["environment_state"]
+    assert not np.allclose(after[0], before[0], atol=1e-3), "by colour, the swap shows"
+    np.testing.assert_allclose(after[1], before[1], atol=1e-6)
+
+
+def test_sorting_distractors_changes_nothing_without_them(make_env):
+    plain, sorted_ = make_env("StackCubes-v0"), make_env("StackCubes-v0", sort_distractors=True)
+    for env in (plain, sorted_):
+        env.reset(seed=3)
+    np.testing.assert_array_equal(sorted_._observation()["environment_state"], plain._observation()["environment_state"])
+    assert sorted_.task_spec.state_names(False, True) == plain.task_spec.state_names(False)
+
+
 @pytest.mark.parametrize(
     ("stand", "dxy", "z", "why"),
     [

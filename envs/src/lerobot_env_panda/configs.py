@@ -45,6 +45,9 @@ class PandaEnvConfig(EnvConfig):
         action_type: ``joint_pos`` (default, the paper's: 7 arm joint targets and the gripper) or
             ``grip_pose`` (the grip site's x, y, z, yaw and the gripper, solved by the env's IK); the
             dataset must have been recorded with the same (``lerobot-panda-record --action-type``).
+        sort_distractors: ``environment_state`` lists RingInsertion's green and blue rings and stands by
+            position instead of by colour (see ``PandaEnv``; no effect on the other tasks); the dataset
+            must have been recorded the same way (``lerobot-panda-record --sort-distractors``).
     """
 
     task: str | None = "StackCubes-v0"
@@ -56,6 +59,7 @@ class PandaEnvConfig(EnvConfig):
     observation_width: int = 128
     object_offsets: bool = False
     action_type: str = "joint_pos"
+    sort_distractors: bool = False
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(8,)),
@@ -103,5 +107,6 @@ class PandaEnvConfig(EnvConfig):
             "observation_height": self.observation_height,
             "object_offsets": self.object_offsets,
             "action_type": self.action_type,
+            "sort_distractors": self.sort_distractors,
             "max_episode_steps": self.episode_length,
         }

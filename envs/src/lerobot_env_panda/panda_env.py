@@ -37,7 +37,8 @@ space's bounds is accepted and clipped.
 
 ``agent_pos`` = the 7 arm joint positions (rad) and the gripper opening (0 = closed, 1 = fully
 open, 8 cm). ``environment_state`` is documented by each task's ``env_state_names``, and with
-``object_offsets`` by its ``offset_names`` after them.
+``object_offsets`` by its ``offset_names`` after them (with ``sort_distractors``: ``sorted_env_state_names``
+in place of ``env_state_names``).
 
 ## Parameters
 
@@ -50,9 +51,12 @@ open, 8 cm). ``environment_state`` is documented by each task's ``env_state_name
 | observation_height   | int             | 128                   | camera image height (pixels)                   |
 | cameras              | tuple[str, ...] | ``("top", "front")``  | cameras in ``pixels`` (subset of ``CAMERAS``)  |
 | object_offsets       | bool            | ``False``             | append the offsets to ``environment_state`` (*) |
+| sort_distractors     | bool            | ``False``             | list the distractors by position, not colour (**) |
 | action_type          | str             | ``"joint_pos"``       | one of ``ACTION_TYPES`` (action space above)   |
 
 (*) the moved object's offsets from the grip site and from its goal, ``offset_names`` of the task.
+(**) RingInsertion's green and blue rings and stands, each pair by x (``distractor_groups`` of the
+task); the other tasks have no distractors, so it changes nothing there.
 
 The control rate is ``CONTROL_HZ`` (20 Hz: 25 physics steps of 2 ms), also in
 ``metadata["render_fps"]``. Rendering has shadows and reflections off (5x faster on a CPU) and the
@@ -106,6 +110,7 @@ class PandaEnv(gym.Env):
         cameras: tuple[str, ...] = CAMERAS,
         object_offsets: bool = False,
         action_type: str = "joint_pos",
+        sort_distractors: bool = False,
     ) -> None:
         if obs_type not in OBS_TYPES:
             raise ValueError(f"`obs_type` {obs_type!r} is unknown; choose one of {OBS_TYPES}")
@@ -126,6 +131,7 @@ class PandaEnv(gym.Env):
         self.task_description = self._task.instruction
         self.obs_type = obs_type
         self.object_offsets = object_offsets
+        self.sort_distractors = sort_distractors
         self.action_type = action_type
         self.render_mode = render_mode
         self.cameras = tuple(cameras)
@@ -253,6 +259,8 @@ class PandaEnv(gym.Env):
         obs: dict[str, Any] = {"agent_pos": self.agent_pos()}
         if "environment_state" in self.observation_space.spaces:
             state = self._task.environment_state(self.model, self.data)
+            if self.sort_distractors:
+                state = self._task.distractors_by_position(state)
             if self.object_offsets:
                 state = np.concatenate([state, self._task.offsets(self.model, self.data)])
             obs["environment_state"] = state.astype(np.float32)

@@ -2,7 +2,7 @@
 
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
         --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--object-offsets] \\
-        [--action-type joint_pos] [--push-to-hub]
+        [--sort-distractors] [--action-type joint_pos] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
 ``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` with each
@@ -66,16 +66,22 @@ class RecorderError(Exception):
 
 
 def dataset_features(
-    task: str, obs_type: str, width: int, height: int, object_offsets: bool = False, action_type: str = "joint_pos"
+    task: str,
+    obs_type: str,
+    width: int,
+    height: int,
+    object_offsets: bool = False,
+    action_type: str = "joint_pos",
+    sort_distractors: bool = False,
 ) -> dict[str, dict]:
-    """LeRobotDataset features for a task recorded with ``obs_type`` (``object_offsets``, ``action_type``)."""
+    """LeRobotDataset features for a task recorded with ``obs_type`` (and the env's other options)."""
     action_names = list(ACTION_NAMES[action_type])
     features: dict[str, dict] = {
         "observation.state": {"dtype": "float32", "shape": (8,), "names": [*JOINT_NAMES, "gripper_opening"]},
         "action": {"dtype": "float32", "shape": (len(action_names),), "names": action_names},
     }
     if obs_type in ("state", "pixels_state"):
-        names = list(TASKS[task].state_names(object_offsets))
+        names = list(TASKS[task].state_names(object_offsets, sort_distractors))
         features["observation.environment_state"] = {"dtype": "float32", "shape": (len(names),), "names": names}
     if obs_type in ("pixels_agent_pos", "pixels_state"):
         for cam in CAMERAS:
@@ -180,6 +186,10 @@ def check_compatible(
     wanted = {k: (v["dtype"], list(v["shape"])) for k, v in features.items()}
     if stored != wanted:
         problems.append(f"features {sorted(stored)} (asked {sorted(wanted)} for `--obs-type` {args.obs_type})")
+    elif (key := "observation.environment_state") in features:
+        names, asked = info["features"][key].get("names"), features[key]["names"]
+        if list(names or []) != asked:  # same shape, other layout: `--sort-distractors` differs
+            problems.append(f"{key} names {names} (asked {asked})")
     if problems:
         raise RecorderError(f"`--root` {root} holds an incompatible dataset: " + "; ".join(problems))
 
@@ -211,7 +221,7 @@ def reopen(repo_id: str, staging: Path, datasets_cache: Path) -> LeRobotDataset:
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
     features = dataset_features(
-        args.task, args.obs_type, args.width, args.height, args.object_offsets, args.action_type
+        args.task, args.obs_type, args.width, args.height, args.object_offsets, args.action_type, args.sort_distractors
     )
     with StopFlag() as stop:
         state = open_dataset(args, features)
@@ -235,6 +245,7 @@ def record_through(
         observation_height=args.height,
         object_offsets=args.object_offsets,
         action_type=args.action_type,
+        sort_distractors=args.sort_distractors,
     )
     start_count = dataset.meta.total_episodes
     started = time.perf_counter()
@@ -285,6 +296,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--object-offsets",
         action="store_true",
         help="environment_state also holds the moved object's offsets from the grip site and from its goal",
+    )
+    parser.add_argument(
+        "--sort-distractors",
+        action="store_true",
+        help="environment_state lists RingInsertion's green and blue rings and stands by position, not colour",
     )
     parser.add_argument(
         "--action-type",

@@ -3,7 +3,8 @@
 A task owns its objects (an MJCF fragment), their randomization on reset, the success
 predicates (named subtasks, judged from the simulator state only) and the layout of the
 ``environment_state`` observation: the object poses and, with ``object_offsets``, the offsets of
-the object it moves from the grip site and from its goal. It never touches the robot.
+the object it moves from the grip site and from its goal, and with ``sort_distractors`` the objects it
+never moves listed by position instead of by colour. It never touches the robot.
 """
 
 from __future__ import annotations
@@ -29,11 +30,30 @@ class Task(abc.ABC):
     subtasks: tuple[str, ...]
     env_state_names: tuple[str, ...]
     offset_names: tuple[str, ...]  # layout of ``offsets``: 3 entries (x, y, z, m) per offset
+    # Groups of interchangeable distractors: slices of ``env_state_names``, one per object, each starting
+    # with its x, all of one length. Empty: the task has no distractors.
+    distractor_groups: tuple[tuple[slice, ...], ...] = ()
+    sorted_env_state_names: tuple[str, ...] = ()  # ``env_state_names`` with every group sorted by x
 
     @classmethod
-    def state_names(cls, object_offsets: bool) -> tuple[str, ...]:
-        """The ``environment_state`` layout, with or without the offsets."""
-        return cls.env_state_names + (cls.offset_names if object_offsets else ())
+    def state_names(cls, object_offsets: bool, sort_distractors: bool = False) -> tuple[str, ...]:
+        """The ``environment_state`` layout, with or without the offsets and the sorted distractors."""
+        names = cls.sorted_env_state_names if sort_distractors and cls.distractor_groups else cls.env_state_names
+        return names + (cls.offset_names if object_offsets else ())
+
+    def distractors_by_position(self, state: np.ndarray) -> np.ndarray:
+        """``state`` (laid out as ``env_state_names``) with each distractor group's objects in x order.
+
+        A policy then cannot tell two layouts apart by which distractor lies where, only by where
+        distractors lie: with 30 demos of RingInsertion's 36 colour arrangements, policies reached
+        for the red ring wrongly in the arrangements the demos rarely showed (benchmarks/README.md).
+        """
+        out = state.copy()
+        for group in self.distractor_groups:
+            blocks = sorted((state[s] for s in group), key=lambda block: block[0])
+            for s, block in zip(group, blocks, strict=True):
+                out[s] = block
+        return out
 
     @abc.abstractmethod
     def objects_xml(self) -> str:

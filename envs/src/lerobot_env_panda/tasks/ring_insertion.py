@@ -21,6 +21,9 @@ Subtasks:
 symmetry), red stand x, y (2), green ring, blue ring, green stand, blue stand x, y (2 each). With
 ``object_offsets`` (20): then the red ring's offset from the grip site (3, m: where it sits in, or
 lies from, the hand) and from the top of the red peg's axis (3, m: the correction an insertion needs).
+With ``sort_distractors`` the green and blue rings are listed by x (the one nearer the robot first)
+instead of by colour, and so are the green and blue stands (``sorted_env_state_names``): the expert
+ignores them, and a policy that reads their colours sees 36 arrangements where 9 matter.
 Only quantities that vary are observed: a resting object's height or tilt is constant up to
 contact jitter, so its std in the dataset stats is ~1e-8 and mean/std normalization would turn a
 0.1 mm settle at evaluation into a value of thousands (an earlier layout had the green cube's
@@ -93,6 +96,12 @@ class RingInsertion(Task):
         ),
     )
     offset_names = (*(f"red_ring_from_grip_{a}" for a in "xyz"), *(f"red_ring_from_peg_top_{a}" for a in "xyz"))
+    distractor_groups = ((slice(6, 8), slice(8, 10)), (slice(10, 12), slice(12, 14)))  # green/blue rings, stands
+    sorted_env_state_names = (
+        *env_state_names[:6],
+        *(f"{obj}_pos_{a}" for obj in ("near_other_ring", "far_other_ring") for a in "xy"),
+        *(f"{obj}_pos_{a}" for obj in ("near_other_stand", "far_other_stand") for a in "xy"),
+    )
 
     def objects_xml(self) -> str:
         return "\n".join([*(_ring_xml(c) for c in COLOURS), *(_stand_xml(c) for c in COLOURS)])
