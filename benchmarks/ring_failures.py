@@ -193,6 +193,7 @@ def main() -> None:
     parser.add_argument("--demo-seeds", type=int, default=30, help="the demos used seeds 0..N-1")
     parser.add_argument("--unseen-episodes", type=int, default=50, help="unseen seeds from 100000")
     parser.add_argument("--peg-nose", type=float, default=0.0, metavar="MM", help="what-if: a bullet nose on the pegs")
+    parser.add_argument("--sort-distractors", action="store_true", help="the checkpoint saw the env's sort_distractors")
     args = parser.parse_args()
     out = HERE / "results" / f"ring_failures_{args.name}"
     if args.summarize:
@@ -203,7 +204,7 @@ def main() -> None:
     overrides = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.set)}
     sets = {"demo layouts": range(args.demo_seeds), "unseen layouts": range(100_000, 100_000 + args.unseen_episodes)}
     task = nosed_task(args.peg_nose / 1000) if args.peg_nose else TASK
-    episodes = roll_out_sets(args.checkpoint, TASK, rollout, sets, overrides, env_task=task)
+    episodes = roll_out_sets(args.checkpoint, TASK, rollout, sets, overrides, task, args.sort_distractors)
     summaries = {name: summary(eps) for name, eps in episodes.items()}
     write_results(
         out,

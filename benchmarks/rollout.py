@@ -13,14 +13,18 @@ from measure import checkpoint_action_type, checkpoint_object_offsets, load_chec
 from tqdm import tqdm
 
 
-def steps(policy, pre, post, env, seed: int) -> Iterator[tuple[np.ndarray, dict, dict, dict]]:
+def steps(
+    policy, pre, post, env, seed: int, observe: Callable[[dict], dict] | None = None
+) -> Iterator[tuple[np.ndarray, dict, dict, dict]]:
     """Roll out one episode from `env.reset(seed=seed)`; yields (action, info, privileged state, the
-    observation it led to) per step."""
+    observation it led to) per step. `observe` edits what the policy is shown (a copy of each observation;
+    the simulator is untouched)."""
     obs, _ = env.reset(seed=seed)
     policy.reset()
     done = False
     while not done:
-        batch = preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()})
+        shown = observe({k: np.array(v) for k, v in obs.items()}) if observe else obs
+        batch = preprocess_observation({k: np.asarray(v)[None] for k, v in shown.items()})
         batch["task"] = [env.unwrapped.task_description]
         with torch.inference_mode():
             action = post(policy.select_action(pre(batch)))[0].numpy()
@@ -36,15 +40,18 @@ def roll_out_sets(
     seed_sets: dict[str, Sequence[int]],
     overrides: dict | None = None,
     env_task: str | None = None,
+    sort_distractors: bool = False,
 ) -> dict[str, list[dict]]:
     """Load the checkpoint (trained on `task`, state observations) and the env once and run
     `episode(policy, pre, post, env, seed)` for every seed of every set; `env_task` swaps in a variant
-    of `task`'s scene (the same observations and actions as the checkpoint was trained on)."""
+    of `task`'s scene (the same observations and actions as the checkpoint was trained on). The env's
+    `sort_distractors` leaves the observation's shape as it is, so the caller says whether it was on."""
     env_cfg = PandaEnvConfig(
         task=task,
         obs_type="state",
         object_offsets=checkpoint_object_offsets(checkpoint, task),
         action_type=checkpoint_action_type(checkpoint),
+        sort_distractors=sort_distractors,
     )
     policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **(overrides or {})}, env_cfg=env_cfg)
     env = gym.make(f"lerobot_env_panda/{task}", task=env_task or task, **env_cfg.gym_kwargs)

@@ -28,3 +28,17 @@ def test_a_grip_pose_profile_records_and_evaluates_in_that_action_space():
 
     assert "--env.action_type=grip_pose" in env_args(PROFILES["cpu-4k-ring-grip-pose"], "RingInsertion-v0")
     assert not any(a.startswith("--env.action_type") for a in env_args(PROFILES["cpu"], "RingInsertion-v0"))
+
+
+def test_a_sorted_distractors_profile_records_and_evaluates_with_them(monkeypatch):
+    import measure
+    from profiles import PROFILES
+    from run_benchmark import env_args, record_demos
+
+    profile = PROFILES["cpu-4k-ring-sorted"]
+    assert "--env.sort_distractors=true" in env_args(profile, "RingInsertion-v0")
+    assert "--env.sort_distractors=true" not in env_args(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
+    commands = []
+    monkeypatch.setattr(measure.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
+    record_demos(profile, "RingInsertion-v0")
+    assert "--sort-distractors" in commands[0] and "--object-offsets" in commands[0]

@@ -184,7 +184,8 @@ def test_sorting_distractors_changes_nothing_without_them(make_env):
     plain, sorted_ = make_env("StackCubes-v0"), make_env("StackCubes-v0", sort_distractors=True)
     for env in (plain, sorted_):
         env.reset(seed=3)
-    np.testing.assert_array_equal(sorted_._observation()["environment_state"], plain._observation()["environment_state"])
+    observed = [env._observation()["environment_state"] for env in (sorted_, plain)]
+    np.testing.assert_array_equal(observed[0], observed[1])
     assert sorted_.task_spec.state_names(False, True) == plain.task_spec.state_names(False)
 
 
