@@ -377,14 +377,16 @@ PROFILES = {
     # `cpu-4k-ring-relative` with the env's `sort_distractors`: the green and blue rings (and stands) listed by
     # position, not colour. Every RingInsertion checkpoint so far missed the pick on the same 13 of the 50
     # evaluation layouts, 7 of them the ring arrangement 3 of the 30 demos show; swapping the green and blue
-    # rings in the observation alone (`ring_arrangements.py --swap`) made them pick there. By position, 9
-    # arrangements matter where by colour the demos had to cover 36.
+    # rings in the observation alone (`ring_arrangements.py --arrangement 1 0 2 --checkpoint ...`) made them pick
+    # there. By position, 9 arrangements matter where by colour the demos had to cover 36.
+    # Measured (seeds 1, 2): QIL 22, 36% (40, 32 by colour), ACT 24, 26% (28, 26); ring picked 170 / 200 episodes
+    # against 155: the pick gains a little, success does not, and seed 1 still misses most of those layouts.
     "cpu-4k-ring-sorted": replace(
         _CPU,
         name="cpu-4k-ring-sorted",
         tasks=("RingInsertion-v0",),
         steps=4000,
-        train_seeds=(1, 2, 3),
+        train_seeds=(1, 2),
         object_offsets=True,
         sort_distractors=True,
     ),

@@ -50,6 +50,13 @@ def arrangement(seed: int, env: gym.Env) -> tuple[int, int, int]:
     return tuple(int(np.argmin(np.abs(np.array(RING_SLOTS_X) - x))) for x in xs)
 
 
+def red_ring(seed: int, env: gym.Env) -> dict:
+    """The red ring's slot, y (m) and yaw (deg, modulo the ring's 30 deg symmetry) in the layout of `seed`."""
+    state = env.reset(seed=seed)[0]["environment_state"]
+    slot = int(np.argmin(np.abs(np.array(RING_SLOTS_X) - state[0])))
+    return {"slot": slot, "y": round(float(state[1]), 3), "yaw_deg": round(float(np.degrees(state[3])), 1)}
+
+
 def cached_evaluations(episodes: int) -> dict[str, list[list[bool]]]:
     """Per observation layout ('by colour' / 'by position'), each cached run's not-picked flags per episode."""
     runs = collections.defaultdict(list)
@@ -70,8 +77,10 @@ def cached_evaluations(episodes: int) -> dict[str, list[list[bool]]]:
 
 def pick_table(episodes: int) -> dict:
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
-    demos = collections.Counter(arrangement(s, env) for s in range(DEMO_SEEDS))
+    demo_arrangements = {s: arrangement(s, env) for s in range(DEMO_SEEDS)}
+    demos = collections.Counter(demo_arrangements.values())
     layouts = {EVAL_SEED + i: arrangement(EVAL_SEED + i, env) for i in range(episodes)}
+    poses = {s: red_ring(s, env) for s in [*range(DEMO_SEEDS), *layouts]}
     env.close()
     runs = cached_evaluations(episodes)
     rows = []
@@ -83,7 +92,13 @@ def pick_table(episodes: int) -> dict:
             row[key] = {"runs": len(flags), "not_picked": sum(missed) / (len(flags) * len(seeds))}
         rows.append(row)
     per_layout = {key: {s: sum(run[s - EVAL_SEED] for run in flags) for s in layouts} for key, flags in runs.items()}
-    return {"rows": rows, "per_layout_not_picked": per_layout, "runs": {k: len(v) for k, v in runs.items()}}
+    return {
+        "rows": rows,
+        "per_layout_not_picked": per_layout,
+        "runs": {k: len(v) for k, v in runs.items()},
+        "arrangements": {s: arrangement for s, arrangement in [*demo_arrangements.items(), *layouts.items()]},
+        "red_ring": poses,
+    }
 
 
 def swap_episode(policy, pre, post, env, seed: int) -> dict:
@@ -113,6 +128,8 @@ def swap_test(checkpoints: list[str], arr: tuple[int, ...], episodes: int) -> di
 
 
 def markdown(result: dict) -> str:
+    if "swap" in result:
+        return swap_markdown(result["swap"])
     table = result["picks"]
     keys = [k for k in ("by colour", "by position") if k in table["runs"]]
     lines = [f"# {TASK}: rings not picked, per colour arrangement of the rings", ""]
@@ -137,27 +154,45 @@ def markdown(result: dict) -> str:
             f"Layouts not picked in at least half the runs ({key}): "
             + (", ".join(f"{s} ({m}/{n})" for s, m in worst if m * 2 >= n) or "none"),
         ]
-    if "swap" in result:
-        swap = result["swap"]
-        lines += [
-            "",
-            f"## Shown with the green and blue rings swapped: arrangement {tuple(swap['arrangement'])}",
-            "",
+    lines += ["", "The red ring per layout (slot, y in m, yaw in deg) and its arrangement, demos first:", ""]
+    lines += ["| layout | arrangement | slot | y | yaw | not picked, " + " / ".join(keys) + " |", "|---" * 6 + "|"]
+    for seed, pose in sorted(
+        table["red_ring"].items(), key=lambda kv: (kv[1]["slot"], int(kv[0]) >= EVAL_SEED, kv[1]["y"])
+    ):
+        missed = " / ".join(
+            f"{table['per_layout_not_picked'][k][seed]}/{table['runs'][k]}"
+            if seed in table["per_layout_not_picked"][k]
+            else "demo"
+            for k in keys
+        )
+        arr = tuple(table["arrangements"][seed])
+        lines.append(f"| {seed} | {arr} | {pose['slot']} | {pose['y']:.3f} | {pose['yaw_deg']:+.1f} | {missed} |")
+    return "\n".join(lines) + "\n"
+
+
+def swap_markdown(swap: dict) -> str:
+    lines = [
+        f"# {TASK}: shown with the green and blue rings swapped: arrangement {tuple(swap['arrangement'])}",
+        "",
+    ]
+    lines.append(
+        f"The {len(swap['seeds'])} evaluation layouts of that arrangement ({', '.join(map(str, swap['seeds']))}), "
+        "each rolled out as observed and with the green and blue rings' environment_state entries swapped "
+        "(the simulator untouched); ensembled, QIL `prior`."
+    )
+    lines += [
+        "",
+        "| checkpoint | picked as observed | picked, swapped | inserted as observed | inserted, swapped |",
+    ]
+    lines.append("|---|---|---|---|---|")
+    for checkpoint, eps in swap["checkpoints"].items():
+        counts = [
+            sum(e[view][what] for e in eps)
+            for what in ("picked", "inserted")
+            for view in ("as observed", "rings swapped")
         ]
-        lines.append(f"{len(swap['seeds'])} evaluation layouts; ensembled, QIL `prior`.")
-        lines += [
-            "",
-            "| checkpoint | picked as observed | picked, swapped | inserted as observed | inserted, swapped |",
-        ]
-        lines.append("|---|---|---|---|---|")
-        for checkpoint, eps in swap["checkpoints"].items():
-            counts = [
-                sum(e[view][what] for e in eps)
-                for what in ("picked", "inserted")
-                for view in ("as observed", "rings swapped")
-            ]
-            cells = " | ".join(f"{c} / {len(eps)}" for c in counts)
-            lines.append(f"| `{checkpoint.split('runs/')[-1]}` | {cells} |")
+        cells = " | ".join(f"{c} / {len(eps)}" for c in counts)
+        lines.append(f"| `{checkpoint.split('runs/')[-1]}` | {cells} |")
     return "\n".join(lines) + "\n"
 
 
@@ -189,14 +224,15 @@ def main() -> None:
     args = parser.parse_args()
     if sorted(args.arrangement) != [0, 1, 2]:
         parser.error(f"--arrangement {args.arrangement} must give each of the slots 0, 1, 2 once")
-    result = {"picks": pick_table(args.episodes)}
-    if args.checkpoint:
-        result["swap"] = swap_test(args.checkpoint, tuple(args.arrangement), args.episodes)
     out = HERE / "results" / f"ring_arrangements_{args.name}"
+    if args.checkpoint:
+        result = {"swap": swap_test(args.checkpoint, tuple(args.arrangement), args.episodes)}
+    else:
+        result = {"picks": pick_table(args.episodes)}
+        plot(out, result["picks"])
     out.with_suffix(".json").write_text(json.dumps(result, indent=1, default=str))
     print(markdown(result))
     out.with_suffix(".md").write_text(markdown(result))
-    plot(out, result["picks"])
 
 
 if __name__ == "__main__":
