@@ -375,7 +375,7 @@ PROFILES = {
         ),
     ),
     # `cpu-4k-ring-relative` with the env's `sort_distractors`: the green and blue rings (and stands) listed by
-    # position, not colour. Every RingInsertion checkpoint so far missed the pick on the same 13 of the 50
+    # position, not colour. The 36 RingInsertion runs before it missed the pick on the same 10 of the 50
     # evaluation layouts, 7 of them the ring arrangement 3 of the 30 demos show; swapping the green and blue
     # rings in the observation alone (`ring_arrangements.py --arrangement 1 0 2 --checkpoint ...`) made them pick
     # there. By position, 9 arrangements matter where by colour the demos had to cover 36.

@@ -45,8 +45,8 @@ class Task(abc.ABC):
         """``state`` (laid out as ``env_state_names``) with each distractor group's objects in x order.
 
         A policy then cannot tell two layouts apart by which distractor lies where, only by where
-        distractors lie: with 30 demos of RingInsertion's 36 colour arrangements, policies reached
-        for the red ring wrongly in the arrangements the demos rarely showed (benchmarks/README.md).
+        distractors lie (measured on RingInsertion in benchmarks/README.md: the pick gained a little,
+        success did not).
         """
         out = state.copy()
         for group in self.distractor_groups:
