@@ -25,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
-from rollout import roll_out_sets, steps  # noqa: E402
+from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
@@ -155,9 +155,7 @@ def main() -> None:
     layouts = first_states(range(EVAL_SEED, EVAL_SEED + args.episodes), args.sort_distractors)
     result = {"checkpoints": {}}
     for checkpoint in args.checkpoint:
-        overrides = {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01}
-        if json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil":
-            overrides["latent_source"] = "prior"
+        overrides = ensembled_overrides(checkpoint)
         sets = {"layouts": list(layouts)}
         episodes = roll_out_sets(checkpoint, TASK, grasp, sets, overrides, sort_distractors=args.sort_distractors)
         rows = analyse(episodes["layouts"], demos, layouts)

@@ -159,6 +159,16 @@ _COSINE = (
 )
 
 
+# RingInsertion at 4000 steps with the env's `object_offsets`; `cpu-4k-ring-grip-pose`, `-wide` and `-sorted` vary it.
+_RING_4K_RELATIVE = replace(
+    _CPU,
+    name="cpu-4k-ring-relative",
+    tasks=("RingInsertion-v0",),
+    steps=4000,
+    train_seeds=(1, 2, 3),
+    object_offsets=True,
+)
+
 PROFILES = {
     "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
@@ -330,14 +340,7 @@ PROFILES = {
     # alone): no gain measured, ring picked 70 / 68% (82%). One seed. Training seeds 2 and 3 and ACT (`--policies
     # act`) ask whether QIL's lead at 4000 steps holds. Measured over seeds 1-3: QIL 40, 32, 22% (both modes),
     # ACT 28, 26, 22%: QIL level or ahead on each seed, 28 / 19 episodes pooled (p 0.24).
-    "cpu-4k-ring-relative": replace(
-        _CPU,
-        name="cpu-4k-ring-relative",
-        tasks=("RingInsertion-v0",),
-        steps=4000,
-        train_seeds=(1, 2, 3),
-        object_offsets=True,
-    ),
+    "cpu-4k-ring-relative": _RING_4K_RELATIVE,
     # The same with the env's `grip_pose` actions (the grip site's x, y, z, yaw and the gripper, solved to joint
     # targets by the env's IK, the experts' own) in place of joint targets. With the offsets, the pick's target
     # is the ring's position and the insertion's is the peg's minus the ring's offset from the grip site: linear
@@ -346,12 +349,9 @@ PROFILES = {
     # Measured (seeds 1, 2): QIL 24, 22% (40, 32% with joint targets; 8 / 21 episodes, p 0.02), ACT 24, 30%
     # (28, 26%; 17 / 17): no gain for either, and the aim on new layouts is no better (benchmarks/README).
     "cpu-4k-ring-grip-pose": replace(
-        _CPU,
+        _RING_4K_RELATIVE,
         name="cpu-4k-ring-grip-pose",
-        tasks=("RingInsertion-v0",),
-        steps=4000,
         train_seeds=(1, 2),
-        object_offsets=True,
         action_type="grip_pose",
     ),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
@@ -359,12 +359,9 @@ PROFILES = {
     # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), ACT 4% (28%;
     # 2 / 14, p 0.004), 464 and 477 ms/step: neither gains.
     "cpu-4k-ring-wide": replace(
-        _CPU,
+        _RING_4K_RELATIVE,
         name="cpu-4k-ring-wide",
-        tasks=("RingInsertion-v0",),
-        steps=4000,
         train_seeds=(1,),
-        object_offsets=True,
         shared_args=_replace_args(
             _SMALL,
             {
@@ -382,12 +379,9 @@ PROFILES = {
     # Measured (seeds 1, 2): QIL 22, 36% (40, 32 by colour), ACT 24, 26% (28, 26); ring picked 170 / 200 episodes
     # against 155: the pick gains a little, success does not, and seed 1 still misses most of those layouts.
     "cpu-4k-ring-sorted": replace(
-        _CPU,
+        _RING_4K_RELATIVE,
         name="cpu-4k-ring-sorted",
-        tasks=("RingInsertion-v0",),
-        steps=4000,
         train_seeds=(1, 2),
-        object_offsets=True,
         sort_distractors=True,
     ),
     "cpu-ring-relative-recovery": replace(

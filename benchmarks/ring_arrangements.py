@@ -35,7 +35,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 register_third_party_plugins()
 from lerobot_env_panda.tasks.ring_insertion import RING_SLOTS_X, RingInsertion  # noqa: E402
 from profiles import PROFILES  # noqa: E402
-from rollout import roll_out_sets, steps  # noqa: E402
+from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
@@ -43,18 +43,13 @@ EVAL_SEED, DEMO_SEEDS = 100_000, 30
 RINGS = RingInsertion.distractor_groups[0]  # the green and the blue ring's (x, y) in environment_state
 
 
-def arrangement(seed: int, env: gym.Env) -> tuple[int, int, int]:
-    """The slots (0 nearest the robot) of the red, green and blue ring in the layout of `seed`."""
+def layout(seed: int, env: gym.Env) -> tuple[tuple[int, int, int], dict]:
+    """The layout of `seed`: the slots (0 nearest the robot) of the red, green and blue ring, and the red
+    ring's slot, y (m) and yaw (deg, modulo the ring's 30 deg symmetry)."""
     state = env.reset(seed=seed)[0]["environment_state"]
     xs = (state[0], state[RINGS[0]][0], state[RINGS[1]][0])
-    return tuple(int(np.argmin(np.abs(np.array(RING_SLOTS_X) - x))) for x in xs)
-
-
-def red_ring(seed: int, env: gym.Env) -> dict:
-    """The red ring's slot, y (m) and yaw (deg, modulo the ring's 30 deg symmetry) in the layout of `seed`."""
-    state = env.reset(seed=seed)[0]["environment_state"]
-    slot = int(np.argmin(np.abs(np.array(RING_SLOTS_X) - state[0])))
-    return {"slot": slot, "y": round(float(state[1]), 3), "yaw_deg": round(float(np.degrees(state[3])), 1)}
+    slots = tuple(int(np.argmin(np.abs(np.array(RING_SLOTS_X) - x))) for x in xs)
+    return slots, {"slot": slots[0], "y": round(float(state[1]), 3), "yaw_deg": round(float(np.degrees(state[3])), 1)}
 
 
 def cached_evaluations(episodes: int) -> dict[str, list[list[bool]]]:
@@ -77,11 +72,11 @@ def cached_evaluations(episodes: int) -> dict[str, list[list[bool]]]:
 
 def pick_table(episodes: int) -> dict:
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
-    demo_arrangements = {s: arrangement(s, env) for s in range(DEMO_SEEDS)}
-    demos = collections.Counter(demo_arrangements.values())
-    layouts = {EVAL_SEED + i: arrangement(EVAL_SEED + i, env) for i in range(episodes)}
-    poses = {s: red_ring(s, env) for s in [*range(DEMO_SEEDS), *layouts]}
+    seen = {s: layout(s, env) for s in [*range(DEMO_SEEDS), *range(EVAL_SEED, EVAL_SEED + episodes)]}
     env.close()
+    arrangements, poses = {s: a for s, (a, _) in seen.items()}, {s: p for s, (_, p) in seen.items()}
+    demos = collections.Counter(arrangements[s] for s in range(DEMO_SEEDS))
+    layouts = {s: a for s, a in arrangements.items() if s >= EVAL_SEED}
     runs = cached_evaluations(episodes)
     rows = []
     for arr in sorted(set(layouts.values())):
@@ -96,7 +91,7 @@ def pick_table(episodes: int) -> dict:
         "rows": rows,
         "per_layout_not_picked": per_layout,
         "runs": {k: len(v) for k, v in runs.items()},
-        "arrangements": {s: arrangement for s, arrangement in [*demo_arrangements.items(), *layouts.items()]},
+        "arrangements": arrangements,
         "red_ring": poses,
     }
 
@@ -116,13 +111,11 @@ def swap_episode(policy, pre, post, env, seed: int) -> dict:
 
 def swap_test(checkpoints: list[str], arr: tuple[int, ...], episodes: int) -> dict:
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
-    seeds = [EVAL_SEED + i for i in range(episodes) if arrangement(EVAL_SEED + i, env) == arr]
+    seeds = [EVAL_SEED + i for i in range(episodes) if layout(EVAL_SEED + i, env)[0] == arr]
     env.close()
     results = {}
     for checkpoint in checkpoints:
-        overrides = {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01}
-        if json.loads((Path(checkpoint) / "config.json").read_text())["type"] == "qil":
-            overrides["latent_source"] = "prior"
+        overrides = ensembled_overrides(checkpoint)
         results[checkpoint] = roll_out_sets(checkpoint, TASK, swap_episode, {"layouts": seeds}, overrides)["layouts"]
     return {"arrangement": arr, "seeds": seeds, "checkpoints": results}
 

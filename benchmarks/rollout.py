@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from lerobot.envs.utils import preprocess_observation
 from lerobot_env_panda.configs import PandaEnvConfig
-from measure import checkpoint_action_type, checkpoint_object_offsets, load_checkpoint
+from measure import checkpoint_action_type, checkpoint_config, checkpoint_object_offsets, load_checkpoint
 from tqdm import tqdm
 
 
@@ -31,6 +31,15 @@ def steps(
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
         yield action, info, env.unwrapped.privileged_state(), obs
+
+
+def ensembled_overrides(checkpoint: str) -> dict:
+    """The benchmark's evaluation settings for a checkpoint: a new chunk every step, chunks averaged;
+    QIL with its `prior` latent."""
+    overrides = {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01}
+    if checkpoint_config(checkpoint)["type"] == "qil":
+        overrides["latent_source"] = "prior"
+    return overrides
 
 
 def roll_out_sets(
