@@ -38,6 +38,7 @@ def record_expert_demos(
     object_offsets: bool = False,
     action_type: str = "joint_pos",
     sort_distractors: bool = False,
+    perturb_waypoints: bool = False,
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` into `root` with
     `lerobot-panda-record`; returns `root`."""
@@ -49,6 +50,8 @@ def record_expert_demos(
         cmd.append("--object-offsets")
     if sort_distractors:
         cmd.append("--sort-distractors")
+    if perturb_waypoints:
+        cmd.append("--perturb-waypoints")
     cmd += ["--action-type", action_type]
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
     return root

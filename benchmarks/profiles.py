@@ -29,6 +29,7 @@ class Profile:
     object_offsets: bool = False  # the panda env's `object_offsets` observations, for recording, training and eval
     action_type: str = "joint_pos"  # the panda env's action space, for recording and eval (`grip_pose`: IK in the env)
     sort_distractors: bool = False  # the panda env's `sort_distractors` observations, for recording, training and eval
+    perturb_waypoints: bool = False  # demos by the recorder's perturbed expert (evaluation is unchanged)
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
     # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
@@ -383,6 +384,16 @@ PROFILES = {
         name="cpu-4k-ring-sorted",
         train_seeds=(1, 2),
         sort_distractors=True,
+    ),
+    # `cpu-4k-ring-relative` with demos by the perturbed expert (`lerobot-panda-record --perturb-waypoints`):
+    # on the same 30 layouts it misses the hover above the ring and its two points over the peg by up to 3, 3
+    # and 1.5 cm and corrects in the next phase, so the demos show the two corrections the policies never make
+    # (a hand 2 cm off the ring, a ring 1 cm off the peg's axis); DART's idea without noise in the contacts.
+    "cpu-4k-ring-perturbed": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-perturbed",
+        train_seeds=(1, 2),
+        perturb_waypoints=True,
     ),
     "cpu-ring-relative-recovery": replace(
         _CPU,

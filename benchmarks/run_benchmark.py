@@ -45,6 +45,7 @@ def record_demos(profile: Profile, task: str) -> Path:
         profile.object_offsets,
         profile.action_type,
         profile.sort_distractors,
+        profile.perturb_waypoints,
     )
 
 

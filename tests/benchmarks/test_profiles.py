@@ -42,3 +42,17 @@ def test_a_sorted_distractors_profile_records_and_evaluates_with_them(monkeypatc
     monkeypatch.setattr(measure.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
     record_demos(profile, "RingInsertion-v0")
     assert "--sort-distractors" in commands[0] and "--object-offsets" in commands[0]
+
+
+def test_a_perturbed_demos_profile_records_with_the_flag_and_evaluates_without(monkeypatch):
+    import measure
+    from profiles import PROFILES
+    from run_benchmark import env_args, record_demos
+
+    profile = PROFILES["cpu-4k-ring-perturbed"]
+    assert env_args(profile, "RingInsertion-v0") == env_args(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
+    commands = []
+    monkeypatch.setattr(measure.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
+    record_demos(profile, "RingInsertion-v0")
+    record_demos(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
+    assert "--perturb-waypoints" in commands[0] and "--perturb-waypoints" not in commands[1]

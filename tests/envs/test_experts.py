@@ -158,3 +158,37 @@ def test_an_expert_takes_over_an_open_hand_off_the_ring(make_env):
         if terminated:
             break
     assert info["is_success"], info["subtasks"]
+
+
+@pytest.mark.parametrize("seed", (0, 1, 1000))
+def test_a_perturbed_expert_misses_the_hover_and_still_inserts(make_env, seed):
+    """``misses``: the hover above the ring ends off the ring by up to its phase's 3 cm, and the
+    phases after it correct for that, so the episode still succeeds."""
+    env = make_env("RingInsertion-v0")
+    obs, _ = env.reset(seed=seed)
+    ring = env.privileged_state()["ring_pos"]
+    expert = make_expert(env, misses=np.random.default_rng(seed))
+    targets = []
+    for _ in range(300):
+        action = expert(obs)
+        if expert.phase == "approach":
+            targets.append(expert.pose.pos)
+        obs, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert info["is_success"], info["subtasks"]
+    miss = np.linalg.norm(targets[-1][:2] - ring[:2])
+    assert 0.001 < miss <= 0.03 + 1e-9, f"the hover target is {miss * 1000:.1f} mm off the ring"
+
+
+def test_misses_change_nothing_where_no_phase_has_one(make_env):
+    """StackCubes' phases have no ``miss`` radius: its perturbed expert is the plain one, action for action."""
+    env = make_env("StackCubes-v0")
+    plain, _, _ = rollout(env, 0)
+    obs, _ = env.reset(seed=0)
+    expert = make_expert(env, misses=np.random.default_rng(0))
+    perturbed = [expert(obs)]
+    for _ in range(len(plain) - 1):
+        obs, *_ = env.step(perturbed[-1])
+        perturbed.append(expert(obs))
+    np.testing.assert_array_equal(np.array(perturbed), plain)

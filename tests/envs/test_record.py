@@ -15,6 +15,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from lerobot_env_panda.panda_env import CONTROL_HZ
+from lerobot_env_panda.record_commit import STATE_FILE
 from lerobot_env_panda.tasks import TASKS
 
 from tests.envs.helpers import VENV_BIN, run_cli, subprocess_env
@@ -287,6 +288,24 @@ def test_root_recorded_with_distractors_by_colour_refuses_them_by_position(tmp_p
     assert result.returncode == 2 and "incompatible dataset" in result.stderr
     assert "near_other_ring_pos_x" in result.stderr
     assert sorted(p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()) == before
+
+
+def test_perturbed_demos_keep_the_layouts_and_refuse_a_plain_root(tmp_path):
+    """``--perturb-waypoints`` records the same layout (first observation) with other actions; a root
+    recorded without it is refused untouched rather than mixed with perturbed episodes."""
+    plain, perturbed = tmp_path / "plain", tmp_path / "perturbed"
+    run_cli(record_args(plain, "RingInsertion-v0", episodes=1))
+    run_cli(record_args(perturbed, "RingInsertion-v0", episodes=1, extra=("--perturb-waypoints",)))
+    a, b = load(plain), load(perturbed)
+    key = "observation.environment_state"
+    np.testing.assert_array_equal(a[0][key].numpy(), b[0][key].numpy())
+    actions = [np.stack([d[i]["action"].numpy() for i in range(len(d))]) for d in (a, b)]
+    assert actions[0].shape == actions[1].shape and np.abs(actions[0] - actions[1]).max() > 0.01
+    assert json.loads((perturbed / STATE_FILE).read_text())["perturb_waypoints"] is True
+    before = sorted(p.stat().st_mtime_ns for p in plain.rglob("*") if p.is_file())
+    result = run_cli(record_args(plain, "RingInsertion-v0", 2, extra=("--perturb-waypoints",)), check=False)
+    assert result.returncode == 2 and "perturb_waypoints False (asked True)" in result.stderr
+    assert sorted(p.stat().st_mtime_ns for p in plain.rglob("*") if p.is_file()) == before
 
 
 def test_root_that_is_not_a_dataset_is_refused(tmp_path):

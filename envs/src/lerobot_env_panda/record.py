@@ -2,14 +2,16 @@
 
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
         --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--object-offsets] \\
-        [--sort-distractors] [--action-type joint_pos] [--push-to-hub]
+        [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
 ``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` with each
 commit, so a resumed run never repeats one and records what an uninterrupted run would have.
 Frames hold the observation before the action, the action, and the task's instruction as
 ``task``; fps is the env's control rate. Camera frames are encoded as videos (LeRobot's
-default codec).
+default codec). ``--perturb-waypoints`` records the perturbed expert (``experts.base``), its
+misses drawn from the attempt's seed (a generator apart from the layout's, so the layouts are those
+of the plain expert).
 
 Each episode is written by LeRobot into a staging mirror inside the root, finalized there, then
 published into the root by renames and committed (see ``record_commit``), so the root loads
@@ -59,6 +61,7 @@ from lerobot_env_panda.tasks import TASKS
 logger = logging.getLogger(__name__)
 
 ROBOT_TYPE = "franka_panda_sim"
+MISSES_STREAM = 1  # the perturbed expert's generator: SeedSequence([seed, 1]), not the env's SeedSequence(seed)
 
 
 class RecorderError(Exception):
@@ -115,10 +118,11 @@ def play(env: PandaEnv, expert: Callable, obs: dict[str, Any], max_steps: int) -
     return frames, bool(success)
 
 
-def rollout(env: PandaEnv, seed: int, max_steps: int) -> tuple[list[dict[str, Any]], bool]:
-    """One expert episode: its frames and whether it succeeded within ``max_steps``."""
+def rollout(env: PandaEnv, seed: int, max_steps: int, perturb: bool = False) -> tuple[list[dict[str, Any]], bool]:
+    """One expert episode (perturbed if ``perturb``): its frames and whether it succeeded within ``max_steps``."""
     obs, _ = env.reset(seed=seed)
-    return play(env, make_expert(env), obs, max_steps)
+    misses = np.random.default_rng([seed, MISSES_STREAM]) if perturb else None
+    return play(env, make_expert(env, misses=misses), obs, max_steps)
 
 
 class StopFlag:
@@ -156,6 +160,7 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
             args.repo_id, fps=CONTROL_HZ, features=features, root=root, robot_type=ROBOT_TYPE, use_videos=True
         ).finalize()
         state = {"task": args.task, "obs_type": args.obs_type, "next_seed": args.seed, "discarded": 0}
+        state["perturb_waypoints"] = args.perturb_waypoints
         commit(root, state)
         return state
     state = read_state(root)
@@ -180,6 +185,8 @@ def check_compatible(
     problems = []
     if state.get("task") != args.task:
         problems.append(f"task {state.get('task')!r} (asked {args.task!r})")
+    if state.get("perturb_waypoints", False) != args.perturb_waypoints:  # roots from before the flag: False
+        problems.append(f"perturb_waypoints {state.get('perturb_waypoints', False)} (asked {args.perturb_waypoints})")
     if info.get("fps") != CONTROL_HZ:
         problems.append(f"fps {info.get('fps')} (env runs at {CONTROL_HZ})")
     stored = {k: (v["dtype"], list(v["shape"])) for k, v in info["features"].items() if k in features}
@@ -254,7 +261,7 @@ def record_through(
         with tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
             while dataset.meta.total_episodes < args.episodes and not stop.requested:
                 seed = state["next_seed"]
-                frames, success = rollout(env, seed, args.max_steps)
+                frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints)
                 if stop.requested:
                     break
                 if not success:
@@ -306,6 +313,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--action-type",
         default="joint_pos",
         help=f"one of {ACTION_TYPES}: joint targets (the paper's) or the grip site's pose, solved by the env's IK",
+    )
+    parser.add_argument(
+        "--perturb-waypoints",
+        action="store_true",
+        help="the expert misses some waypoints by a few cm at random and corrects, so the demos show corrections",
     )
     parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
     parser.add_argument("--push-to-hub", action="store_true", help="push the dataset to the Hub at the end")

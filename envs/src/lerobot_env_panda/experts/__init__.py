@@ -1,6 +1,7 @@
 """Scripted experts that solve each task from privileged simulator state.
 
-``make_expert(env)`` right after ``env.reset(seed=...)`` returns ``expert(obs) -> action``.
+``make_expert(env)`` right after ``env.reset(seed=...)`` returns ``expert(obs) -> action``;
+``make_expert(env, misses=rng)`` the perturbed expert (see ``experts.base``).
 """
 
 from __future__ import annotations
@@ -8,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import gymnasium as gym
+import numpy as np
 
 from lerobot_env_panda.experts.base import Phase, WaypointExpert
 from lerobot_env_panda.experts.box_lid import box_lid_phases
@@ -22,12 +24,13 @@ PHASES: dict[str, Callable[[], list[Phase]]] = {
 }
 
 
-def make_expert(env: gym.Env) -> WaypointExpert:
-    """Expert for ``env`` (a ``PandaEnv``, possibly wrapped) in the state it was just reset to."""
+def make_expert(env: gym.Env, misses: np.random.Generator | None = None) -> WaypointExpert:
+    """Expert for ``env`` (a ``PandaEnv``, possibly wrapped) in the state it was just reset to; with
+    ``misses``, perturbed: it misses the waypoints its task's phases give a ``miss`` radius."""
     base = env.unwrapped
     if not isinstance(base, PandaEnv):
         raise TypeError(f"`env` must be a lerobot_env_panda PandaEnv, found {type(base).__name__}")
-    return WaypointExpert(base, PHASES[base.task]())
+    return WaypointExpert(base, PHASES[base.task](), misses=misses)
 
 
 __all__ = ["PHASES", "WaypointExpert", "make_expert"]

@@ -6,6 +6,11 @@ phase begins, so later phases correct for how the object actually sits in the ha
 gripper command to reach. Positions follow a smoothstep (zero velocity at both ends), the yaw
 the same profile, the gripper a linear ramp. Each step's pose goes through :class:`ArmIK`,
 warm-started at the previous solution, which keeps the joint trajectory smooth.
+
+A perturbed expert (built with a random generator) misses the end pose of each phase that has a
+``miss`` radius by a random horizontal offset, uniform in that disc; the next phase's target is
+computed afresh, so the demos show the correction from off the nominal path that a policy needs
+when it arrives there itself (the idea of noise-injected demos, DART, kept out of the contacts).
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ class Phase:
     steps: int
     target: Target
     gripper: float  # command at the end of the phase: 1 open, 0 closed
+    miss: float = 0.0  # radius (m) of a perturbed expert's random horizontal miss of this phase's end pose
 
 
 def hold(state: dict[str, np.ndarray], start: Pose) -> Pose:
@@ -65,6 +71,12 @@ def nearest_yaw(yaw: float, reference: float, period: float) -> float:
     return float(reference + (yaw - reference + period / 2) % period - period / 2)
 
 
+def disc_offset(rng: np.random.Generator, radius: float) -> np.ndarray:
+    """A horizontal offset (dx, dy, 0) drawn uniformly from the disc of ``radius``."""
+    r, angle = radius * np.sqrt(rng.uniform()), rng.uniform(0.0, 2 * np.pi)
+    return np.array([r * np.cos(angle), r * np.sin(angle), 0.0])
+
+
 def smoothstep(t: float) -> float:
     return t * t * (3.0 - 2.0 * t)
 
@@ -75,12 +87,20 @@ class WaypointExpert:
     Build it right after ``env.reset``; it reads the env's privileged state, not ``obs``.
     After the last phase it keeps sending the final action. To take over an episode part way (from
     a policy, say), pass the gripper command in force: the opening it would otherwise be read from
-    says "open" while the fingers pinch a wide object.
+    says "open" while the fingers pinch a wide object. With ``misses`` (a generator) it is the
+    perturbed expert of the module docstring.
     """
 
-    def __init__(self, env: PandaEnv, phases: list[Phase], gripper: float | None = None) -> None:
+    def __init__(
+        self,
+        env: PandaEnv,
+        phases: list[Phase],
+        gripper: float | None = None,
+        misses: np.random.Generator | None = None,
+    ) -> None:
         self.env = env
         self.phases = phases
+        self.misses = misses
         self.ik = ArmIK(env.model, rest_qpos=HOME_QPOS)
         self.q = env.agent_pos()[:7].astype(float)
         pos, rot = self.ik.site_pose(self.q)
@@ -128,7 +148,8 @@ class WaypointExpert:
         self._start = self.pose
         end = phase.target(state, self.pose)
         if isinstance(end, Pose):
-            end = Pose(end.pos, nearest_yaw(end.yaw, self._start.yaw, 2 * np.pi))
+            pos = end.pos + disc_offset(self.misses, phase.miss) if self.misses is not None and phase.miss else end.pos
+            end = Pose(pos, nearest_yaw(end.yaw, self._start.yaw, 2 * np.pi))
         self._end = end
         self._grip_start = self.gripper
         logger.debug("phase %s starts at %s", phase.name, np.round(self._start.pos, 3))

@@ -3,6 +3,11 @@ carry it above the red peg, lower it around the peg and let go; it slides down t
 
 Placement targets use where the ring actually sits in the hand (measured when the phase
 starts), so a ring that shifted in the grasp still goes on centred.
+
+Perturbed (``make_expert(env, misses=rng)``), it misses the hover above the ring by up to 3 cm,
+the carry height over the peg by up to 3 cm and the low point above the peg by up to 1.5 cm, and
+corrects in the next phase (descend, align, align_low), about the errors a policy trained on 30
+demos makes there; it then still succeeds on the 30 demo layouts (seeds 0-29, checked by hand).
 """
 
 from __future__ import annotations
@@ -51,14 +56,14 @@ def _retreat(state: dict[str, np.ndarray], start: Pose) -> Pose:
 def ring_insertion_phases() -> list[Phase]:
     """The waypoint table (about 175 control steps, 8.8 s at 20 Hz)."""
     return [
-        Phase("approach", 25, _above_ring, gripper=1.0),
+        Phase("approach", 25, _above_ring, gripper=1.0, miss=0.03),
         Phase("descend", 15, _at_ring, gripper=1.0),
         Phase("settle", 5, hold, gripper=1.0),
         Phase("close", 8, hold, gripper=0.0),
         Phase("lift", 15, _lift, gripper=0.0),
-        Phase("carry", 28, _over_peg(None), gripper=0.0),
+        Phase("carry", 28, _over_peg(None), gripper=0.0, miss=0.03),
         Phase("align", 8, _over_peg(None), gripper=0.0),
-        Phase("lower", 14, _over_peg(NEAR_RING_Z), gripper=0.0),
+        Phase("lower", 14, _over_peg(NEAR_RING_Z), gripper=0.0, miss=0.015),
         Phase("align_low", 8, _over_peg(NEAR_RING_Z), gripper=0.0),
         Phase("insert", 10, _over_peg(RELEASE_RING_Z), gripper=0.0),
         Phase("settle_low", 4, hold, gripper=0.0),
