@@ -7,7 +7,8 @@ them 3-7 times. The expert ignores the green and blue rings; a policy that reads
 - Without `--checkpoint`: every cached RingInsertion evaluation under `runs/` made on the 30 demo layouts
   (lerobot-eval's per-episode max reward: 0 means the ring was never picked; QIL's `prior` mode, one per
   run) counted per evaluation layout (seeds from 100000) and per arrangement, the runs whose observations
-  sort the distractors by position (`sort_distractors`) apart from the rest.
+  sort the distractors by position (`sort_distractors`) apart from the rest; runs on the perturbed
+  expert's demos (`perturb_waypoints`) are left out, as another expert's data.
 - `--checkpoint C [C ...] --arrangement R G B`: each checkpoint rolled out (the loop of `rollout.py`) twice on
   the evaluation layouts of that arrangement: as observed, and with the green and blue rings' entries of
   `environment_state` swapped, the simulator untouched, so the policy is shown the other arrangement with
@@ -52,18 +53,25 @@ def layout(seed: int, env: gym.Env) -> tuple[tuple[int, int, int], dict]:
     return slots, {"slot": slots[0], "y": round(float(state[1]), 3), "yaw_deg": round(float(np.degrees(state[3])), 1)}
 
 
-def cached_evaluations(episodes: int) -> dict[str, list[list[bool]]]:
-    """Per observation layout ('by colour' / 'by position'), each cached run's not-picked flags per episode."""
-    runs = collections.defaultdict(list)
+def cached_evaluations(episodes: int, n_demos: int = DEMO_SEEDS, by_profile: bool = False) -> dict[str, list]:
+    """Per observation layout ('by colour' / 'by position'), or per profile if `by_profile`, each cached run's
+    not-picked flags per episode, over the runs trained on `n_demos` demos of the plain expert."""
+    runs, trainings = collections.defaultdict(list), set()
     for result in sorted((HERE / "runs").glob(f"*/{TASK}/*/result.json")):
         profile = PROFILES.get(result.parts[-4])
-        if profile is None or profile.n_demos != DEMO_SEEDS or "--new-layouts" in " ".join(profile.recovery_args):
+        run = json.loads(result.read_text())
+        training = json.dumps(run.get("train"), sort_keys=True)
+        if training in trainings:  # one training copied into a second profile's cache (`cpu-kl10` into `cpu-4k`)
             continue
-        evals = json.loads(result.read_text()).get("eval", {})
+        trainings.add(training)
+        other_data = profile is None or profile.n_demos != n_demos or profile.perturb_waypoints
+        if other_data or "--new-layouts" in " ".join(profile.recovery_args):
+            continue
+        evals = run.get("eval", {})
         ev = evals.get("prior") or evals.get("default")
         if not ev or ev.get("first_seed") != EVAL_SEED or len(ev["max_reward"]) < episodes:
             continue
-        key = "by position" if profile.sort_distractors else "by colour"
+        key = profile.name if by_profile else "by position" if profile.sort_distractors else "by colour"
         runs[key].append([r < 1 for r in ev["max_reward"][:episodes]])
     if not runs:
         raise SystemExit(f"no cached {TASK} evaluation of {episodes} episodes from seed {EVAL_SEED} under runs/")
