@@ -5,9 +5,10 @@ Placement targets use where the ring actually sits in the hand (measured when th
 starts), so a ring that shifted in the grasp still goes on centred.
 
 Perturbed (``make_expert(env, misses=rng)``), it misses the hover above the ring by up to 3 cm,
-the carry height over the peg by up to 3 cm and the low point above the peg by up to 1.5 cm, and
+the carry point over the peg by up to 3 cm and the low point above the peg by up to 1.5 cm, and
 corrects in the next phase (descend, align, align_low), about the errors a policy trained on 30
-demos makes there; it then still succeeds on the 30 demo layouts (seeds 0-29, checked by hand).
+demos makes there; it still succeeds on the 30 demo layouts (seeds 0-29: none discarded when
+benchmarks profile `cpu-4k-ring-perturbed` recorded them).
 """
 
 from __future__ import annotations
