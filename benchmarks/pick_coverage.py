@@ -5,7 +5,8 @@ most with the red ring in the middle slot, on the robot's side of its row (y < 0
 (yaw < 0): a corner of the layouts that 2 of the first 30 demo layouts show and 7 of the first 100. This
 reads every cached RingInsertion evaluation on the 50 evaluation layouts (lerobot-eval's per-episode max
 reward; QIL's `prior` mode or ACT; the plain expert's demos) and counts the rings not picked in that corner
-and elsewhere, per profile and per number of demos; nothing is rolled out. `cpu-4k` and
+and elsewhere, per profile and per demo set (seeds 0-29, 0-99, and 1171-1200, the 30 consecutive seeds of
+0-2999 with the most corner layouts, profile `cpu-4k-ring-corner`); nothing is rolled out. `cpu-4k` and
 `cpu-100demos-ring` differ in the number of demos only.
 
     python benchmarks/pick_coverage.py
@@ -24,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 EPISODES = 50
-DEMO_COUNTS = (30, 100)
+DEMO_SETS = ((30, 0), (100, 0), (30, 1171))  # (demos, first seed)
 
 
 def in_corner(pose: dict) -> bool:
@@ -34,31 +35,33 @@ def in_corner(pose: dict) -> bool:
 
 def coverage() -> dict:
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
-    corner = {
-        s: in_corner(layout(s, env)[1]) for s in [*range(max(DEMO_COUNTS)), *range(EVAL_SEED, EVAL_SEED + EPISODES)]
-    }
+    seeds = {s for n, first in DEMO_SETS for s in range(first, first + n)} | set(range(EVAL_SEED, EVAL_SEED + EPISODES))
+    corner = {s: in_corner(layout(s, env)[1]) for s in sorted(seeds)}
     env.close()
     inside = [s - EVAL_SEED for s in range(EVAL_SEED, EVAL_SEED + EPISODES) if corner[s]]
     outside = [i for i in range(EPISODES) if i not in inside]
     rows = []
-    for n in DEMO_COUNTS:
-        for profile, runs in sorted(cached_evaluations(EPISODES, n, by_profile=True).items()):
+    for n, first in DEMO_SETS:
+        for profile, runs in sorted(cached_evaluations(EPISODES, n, first, by_profile=True).items()):
             rows.append(
                 {
                     "profile": profile,
-                    "demos": n,
+                    "demos": f"{first}-{first + n - 1}",
                     "runs": len(runs),
                     "corner_not_picked": sum(run[i] for run in runs for i in inside),
                     "elsewhere_not_picked": sum(run[i] for run in runs for i in outside),
                 }
             )
     totals = {}
-    for n in DEMO_COUNTS:
-        mine = [r for r in rows if r["demos"] == n]
+    for n, first in DEMO_SETS:
+        name = f"{first}-{first + n - 1}"
+        mine = [r for r in rows if r["demos"] == name]
+        if not mine:
+            continue
         runs = sum(r["runs"] for r in mine)
-        totals[n] = {
+        totals[name] = {
             "runs": runs,
-            "demo_layouts_in_corner": sum(corner[s] for s in range(n)),
+            "demo_layouts_in_corner": sum(corner[s] for s in range(first, first + n)),
             "corner": sum(r["corner_not_picked"] for r in mine) / (runs * len(inside)),
             "elsewhere": sum(r["elsewhere_not_picked"] for r in mine) / (runs * len(outside)),
         }
@@ -72,18 +75,18 @@ def coverage() -> dict:
 
 def markdown(result: dict) -> str:
     n_in, n_out = len(result["corner_layouts"]), result["n_elsewhere"]
-    lines = [f"# {TASK}: rings not picked in the red ring's hard corner, per number of demos", ""]
+    lines = [f"# {TASK}: rings not picked in the red ring's hard corner, per demo set", ""]
     lines.append(
         f"Corner: the red ring in the middle slot, y < 0.15 m, yaw < 0 ({n_in} of the {n_in + n_out} evaluation "
         f"layouts: {', '.join(map(str, result['corner_layouts']))}). Not picked: the share of (run, layout) episodes."
     )
-    lines += ["", "| demos | runs | demo layouts in the corner | not picked, corner | not picked, elsewhere |"]
+    lines += ["", "| demo seeds | runs | demo layouts in the corner | not picked, corner | not picked, elsewhere |"]
     lines.append("|---|---|---|---|---|")
     for n, t in result["totals"].items():
         shares = f"{100 * t['corner']:.0f}% | {100 * t['elsewhere']:.0f}%"
         lines.append(f"| {n} | {t['runs']} | {t['demo_layouts_in_corner']} | {shares} |")
     lines += ["", "Per profile (episodes not picked, summed over its runs):", ""]
-    lines += [f"| profile | demos | runs | corner (of {n_in} per run) | elsewhere (of {n_out} per run) |"]
+    lines += [f"| profile | demo seeds | runs | corner (of {n_in} per run) | elsewhere (of {n_out} per run) |"]
     lines.append("|---|---|---|---|---|")
     for r in result["rows"]:
         counts = f"{r['corner_not_picked']} | {r['elsewhere_not_picked']}"
@@ -98,7 +101,7 @@ def plot(path, result: dict) -> None:
     for i, (where, label) in enumerate((("corner", "hard corner"), ("elsewhere", "elsewhere"))):
         ax.bar(x + (i - 0.5) * 0.38, [100 * t[where] for t in totals.values()], 0.38, label=label)
     ax.set_xticks(
-        x, [f"{n} demos ({t['demo_layouts_in_corner']} in corner)\n{t['runs']} runs" for n, t in totals.items()]
+        x, [f"seeds {n}\n{t['demo_layouts_in_corner']} in corner, {t['runs']} runs" for n, t in totals.items()]
     )
     ax.set_ylabel("episodes not picked (%)")
     ax.set_title("RingInsertion: ring not picked, by where the red ring lies", fontsize=9)

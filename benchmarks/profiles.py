@@ -395,6 +395,16 @@ PROFILES = {
         train_seeds=(1, 2),
         perturb_waypoints=True,
     ),
+    # `cpu-4k-ring-relative` on another 30 consecutive demo seeds, 1171-1200, the window of seeds 0-2999 with
+    # the most layouts in the corner where the pick fails (`pick_coverage.py`: the red ring in the middle
+    # slot, y < 0.15 m, yaw < 0; 7 of these 30 against 2 of seeds 0-29; each ring arrangement 3-7 times):
+    # do the rings not picked there follow the demos' coverage? Evaluated on the same 50 seeds.
+    "cpu-4k-ring-corner": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-corner",
+        train_seeds=(1,),
+        demo_seed=1171,
+    ),
     "cpu-ring-relative-recovery": replace(
         _CPU,
         name="cpu-ring-relative-recovery",

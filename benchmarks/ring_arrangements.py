@@ -53,9 +53,12 @@ def layout(seed: int, env: gym.Env) -> tuple[tuple[int, int, int], dict]:
     return slots, {"slot": slots[0], "y": round(float(state[1]), 3), "yaw_deg": round(float(np.degrees(state[3])), 1)}
 
 
-def cached_evaluations(episodes: int, n_demos: int = DEMO_SEEDS, by_profile: bool = False) -> dict[str, list]:
+def cached_evaluations(
+    episodes: int, n_demos: int = DEMO_SEEDS, demo_seed: int = 0, by_profile: bool = False
+) -> dict[str, list]:
     """Per observation layout ('by colour' / 'by position'), or per profile if `by_profile`, each cached run's
-    not-picked flags per episode, over the runs trained on `n_demos` demos of the plain expert."""
+    not-picked flags per episode, over the runs trained on the plain expert's demos of seeds `demo_seed`
+    to `demo_seed + n_demos - 1`."""
     runs, trainings = collections.defaultdict(list), set()
     for result in sorted((HERE / "runs").glob(f"*/{TASK}/*/result.json")):
         profile = PROFILES.get(result.parts[-4])
@@ -64,7 +67,8 @@ def cached_evaluations(episodes: int, n_demos: int = DEMO_SEEDS, by_profile: boo
         if training in trainings:  # one training copied into a second profile's cache (`cpu-kl10` into `cpu-4k`)
             continue
         trainings.add(training)
-        other_data = profile is None or profile.n_demos != n_demos or profile.perturb_waypoints
+        other_data = profile is None or (profile.n_demos, profile.demo_seed) != (n_demos, demo_seed)
+        other_data = other_data or profile.perturb_waypoints
         if other_data or "--new-layouts" in " ".join(profile.recovery_args):
             continue
         evals = run.get("eval", {})
@@ -73,8 +77,6 @@ def cached_evaluations(episodes: int, n_demos: int = DEMO_SEEDS, by_profile: boo
             continue
         key = profile.name if by_profile else "by position" if profile.sort_distractors else "by colour"
         runs[key].append([r < 1 for r in ev["max_reward"][:episodes]])
-    if not runs:
-        raise SystemExit(f"no cached {TASK} evaluation of {episodes} episodes from seed {EVAL_SEED} under runs/")
     return runs
 
 
@@ -86,6 +88,8 @@ def pick_table(episodes: int) -> dict:
     demos = collections.Counter(arrangements[s] for s in range(DEMO_SEEDS))
     layouts = {s: a for s, a in arrangements.items() if s >= EVAL_SEED}
     runs = cached_evaluations(episodes)
+    if not runs:
+        raise SystemExit(f"no cached {TASK} evaluation of {episodes} episodes from seed {EVAL_SEED} under runs/")
     rows = []
     for arr in sorted(set(layouts.values())):
         seeds = [s for s, a in layouts.items() if a == arr]

@@ -1,4 +1,4 @@
-"""The cached-evaluation reader behind ring_arrangements.py and pick_coverage.py: which runs it counts."""
+"""The cached-evaluation reader behind ring_arrangements.py and pick_coverage.py: which runs it counts, per demo set."""
 
 import json
 import sys
@@ -24,8 +24,10 @@ def test_copied_trainings_count_once_and_other_experts_demos_not_at_all(tmp_path
     write_run(tmp_path, "cpu-4k-ring-perturbed", "qil_seed1", {"wall_s": 3.0}, [0, 0])
     write_run(tmp_path, "cpu-4k-ring-sorted", "qil_seed1", {"wall_s": 4.0}, [2, 2])
     write_run(tmp_path, "cpu-100demos-ring", "qil_seed1", {"wall_s": 5.0}, [1, 2])
+    write_run(tmp_path, "cpu-4k-ring-corner", "qil_seed1", {"wall_s": 6.0}, [0, 1])  # demo seeds 1171-1200
     runs = ring_arrangements.cached_evaluations(2)
     assert sorted(runs["by colour"]) == [[False, True], [True, False]]
     assert runs["by position"] == [[False, False]]
     assert ring_arrangements.cached_evaluations(2, n_demos=100) == {"by colour": [[False, False]]}
+    assert ring_arrangements.cached_evaluations(2, demo_seed=1171) == {"by colour": [[True, False]]}
     assert sorted(ring_arrangements.cached_evaluations(2, by_profile=True)) == ["cpu-4k", "cpu-4k-ring-sorted"]
