@@ -389,6 +389,8 @@ PROFILES = {
     # on the same 30 layouts it misses the hover above the ring and its two points over the peg by up to 3, 3
     # and 1.5 cm and corrects in the next phase, so the demos show the two corrections the policies never make
     # (a hand 2 cm off the ring, a ring 1 cm off the peg's axis); DART's idea without noise in the contacts.
+    # Measured (seeds 1, 2): QIL 26, 30% (40, 32% on the plain demos; 13 / 21 episodes), ACT 22, 24% (28, 26%):
+    # no gain for either (benchmarks/README).
     "cpu-4k-ring-perturbed": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-perturbed",
@@ -398,7 +400,8 @@ PROFILES = {
     # `cpu-4k-ring-relative` on another 30 consecutive demo seeds, 1171-1200, the window of seeds 0-2999 with
     # the most layouts in the corner where the pick fails (`pick_coverage.py`: the red ring in the middle
     # slot, y < 0.15 m, yaw < 0; 7 of these 30 against 2 of seeds 0-29; each ring arrangement 3-7 times):
-    # do the rings not picked there follow the demos' coverage? Evaluated on the same 50 seeds.
+    # do the rings not picked there follow the demos' coverage? Evaluated on the same 50 seeds. Measured (QIL,
+    # seed 1): 4 of the 7 corner layouts missed (7 on seeds 0-29), 12 of the other 43 (5); success 20% (40%).
     "cpu-4k-ring-corner": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-corner",
