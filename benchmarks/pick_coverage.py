@@ -19,13 +19,18 @@ import json
 import gymnasium as gym
 import matplotlib
 import numpy as np
+from profiles import PROFILES
 from ring_arrangements import EVAL_SEED, HERE, TASK, cached_evaluations, layout
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 EPISODES = 50
-DEMO_SETS = ((30, 0), (100, 0), (30, 1171))  # (demos, first seed)
+# (demos, first seed) of every RingInsertion profile on the plain expert's demos
+DEMO_SETS = sorted(
+    {(p.n_demos, p.demo_seed) for p in PROFILES.values() if TASK in p.tasks and not p.perturb_waypoints},
+    key=lambda demos: demos[::-1],  # by first seed, then size
+)
 
 
 def in_corner(pose: dict) -> bool:

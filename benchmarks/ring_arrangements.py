@@ -62,19 +62,19 @@ def cached_evaluations(
     runs, trainings = collections.defaultdict(list), set()
     for result in sorted((HERE / "runs").glob(f"*/{TASK}/*/result.json")):
         profile = PROFILES.get(result.parts[-4])
+        if profile is None or (profile.n_demos, profile.demo_seed) != (n_demos, demo_seed):
+            continue
+        if profile.perturb_waypoints or "--new-layouts" in " ".join(profile.recovery_args):
+            continue
         run = json.loads(result.read_text())
-        training = json.dumps(run.get("train"), sort_keys=True)
-        if training in trainings:  # one training copied into a second profile's cache (`cpu-kl10` into `cpu-4k`)
-            continue
-        trainings.add(training)
-        other_data = profile is None or (profile.n_demos, profile.demo_seed) != (n_demos, demo_seed)
-        other_data = other_data or profile.perturb_waypoints
-        if other_data or "--new-layouts" in " ".join(profile.recovery_args):
-            continue
         evals = run.get("eval", {})
         ev = evals.get("prior") or evals.get("default")
         if not ev or ev.get("first_seed") != EVAL_SEED or len(ev["max_reward"]) < episodes:
             continue
+        training = json.dumps(run.get("train"), sort_keys=True)
+        if training in trainings:  # one training copied into a second profile's cache (`cpu-kl10` into `cpu-4k`)
+            continue
+        trainings.add(training)
         key = profile.name if by_profile else "by position" if profile.sort_distractors else "by colour"
         runs[key].append([r < 1 for r in ev["max_reward"][:episodes]])
     return runs

@@ -10,6 +10,7 @@ import torch
 from lerobot.envs.utils import preprocess_observation
 from lerobot_env_panda.configs import PandaEnvConfig
 from measure import checkpoint_action_type, checkpoint_config, checkpoint_object_offsets, load_checkpoint
+from profiles import PROFILES
 from tqdm import tqdm
 
 
@@ -34,9 +35,9 @@ def steps(
 
 
 def ensembled_overrides(checkpoint: str) -> dict:
-    """The benchmark's evaluation settings for a checkpoint: a new chunk every step, chunks averaged;
+    """The `cpu` profile's evaluation settings for a checkpoint (a new chunk every step, chunks averaged);
     QIL with its `prior` latent."""
-    overrides = {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01}
+    overrides = dict(PROFILES["cpu"].eval_overrides)
     if checkpoint_config(checkpoint)["type"] == "qil":
         overrides["latent_source"] = "prior"
     return overrides

@@ -17,9 +17,9 @@ from tests.envs.helpers import TASK_IDS
 SEEDS = (0, 1, 2, 1000)
 
 
-def rollout(env, seed: int, max_steps: int = 300):
+def rollout(env, seed: int, max_steps: int = 300, misses: np.random.Generator | None = None):
     obs, info = env.reset(seed=seed)
-    expert = make_expert(env)
+    expert = make_expert(env, misses=misses)
     actions, openings = [], []
     for _ in range(max_steps):
         action = expert(obs)
@@ -185,10 +185,5 @@ def test_misses_change_nothing_where_no_phase_has_one(make_env):
     """StackCubes' phases have no ``miss`` radius: its perturbed expert is the plain one, action for action."""
     env = make_env("StackCubes-v0")
     plain, _, _ = rollout(env, 0)
-    obs, _ = env.reset(seed=0)
-    expert = make_expert(env, misses=np.random.default_rng(0))
-    perturbed = [expert(obs)]
-    for _ in range(len(plain) - 1):
-        obs, *_ = env.step(perturbed[-1])
-        perturbed.append(expert(obs))
-    np.testing.assert_array_equal(np.array(perturbed), plain)
+    perturbed, _, _ = rollout(env, 0, misses=np.random.default_rng(0))
+    np.testing.assert_array_equal(perturbed, plain)

@@ -159,8 +159,13 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
         LeRobotDataset.create(
             args.repo_id, fps=CONTROL_HZ, features=features, root=root, robot_type=ROBOT_TYPE, use_videos=True
         ).finalize()
-        state = {"task": args.task, "obs_type": args.obs_type, "next_seed": args.seed, "discarded": 0}
-        state["perturb_waypoints"] = args.perturb_waypoints
+        state = {
+            "task": args.task,
+            "obs_type": args.obs_type,
+            "next_seed": args.seed,
+            "discarded": 0,
+            "perturb_waypoints": args.perturb_waypoints,
+        }
         commit(root, state)
         return state
     state = read_state(root)
@@ -185,8 +190,9 @@ def check_compatible(
     problems = []
     if state.get("task") != args.task:
         problems.append(f"task {state.get('task')!r} (asked {args.task!r})")
-    if state.get("perturb_waypoints", False) != args.perturb_waypoints:  # roots from before the flag: False
-        problems.append(f"perturb_waypoints {state.get('perturb_waypoints', False)} (asked {args.perturb_waypoints})")
+    perturbed = state.get("perturb_waypoints", False)  # roots recorded before the flag existed: False
+    if perturbed != args.perturb_waypoints:
+        problems.append(f"perturb_waypoints {perturbed} (asked {args.perturb_waypoints})")
     if info.get("fps") != CONTROL_HZ:
         problems.append(f"fps {info.get('fps')} (env runs at {CONTROL_HZ})")
     stored = {k: (v["dtype"], list(v["shape"])) for k, v in info["features"].items() if k in features}
