@@ -39,10 +39,12 @@ def record_expert_demos(
     action_type: str = "joint_pos",
     sort_distractors: bool = False,
     perturb_waypoints: bool = False,
+    seed_list: tuple[int, ...] = (),
 ) -> Path:
-    """Record (or resume to) `episodes` expert demos of `task` from `seed` into `root` with
-    `lerobot-panda-record`; returns `root`."""
-    cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
+    """Record (or resume to) `episodes` expert demos of `task` from `seed` (or from the seeds `seed_list`) into
+    `root` with `lerobot-panda-record`; returns `root`."""
+    seeds = ["--seed-list", ",".join(map(str, seed_list))] if seed_list else ["--seed", str(seed)]
+    cmd = [str(BIN / "lerobot-panda-record"), "--task", task, "--episodes", str(episodes), *seeds]
     cmd += ["--repo-id", f"local/{root.name}", "--root", str(root), "--obs-type", obs_type]
     if image_size:
         cmd += ["--height", str(image_size[0]), "--width", str(image_size[1])]

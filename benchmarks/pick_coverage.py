@@ -5,8 +5,9 @@ most with the red ring in the middle slot, on the robot's side of its row (y < 0
 (yaw < 0): a corner of the layouts that 2 of the first 30 demo layouts show and 7 of the first 100. This
 reads every cached RingInsertion evaluation on the 50 evaluation layouts (lerobot-eval's per-episode max
 reward; QIL's `prior` mode or ACT; the plain expert's demos) and counts the rings not picked in that corner
-and elsewhere, per profile and per demo set (seeds 0-29, 0-99, and 1171-1200, the 30 consecutive seeds of
-0-2999 with the most corner layouts, profile `cpu-4k-ring-corner`); nothing is rolled out. `cpu-4k` and
+and elsewhere, per profile and per demo set (seeds 0-29, 0-99, 1171-1200, the 30 consecutive seeds of
+0-2999 with the most corner layouts, profile `cpu-4k-ring-corner`, and the 30 seeds `spread_demos.py`
+chose to lie near every layout, `cpu-4k-ring-spread`); nothing is rolled out. `cpu-4k` and
 `cpu-100demos-ring` differ in the number of demos only.
 
     python benchmarks/pick_coverage.py
@@ -26,11 +27,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 EPISODES = 50
-# (demos, first seed) of every RingInsertion profile on the plain expert's demos
+# the demo seeds of every RingInsertion profile on the plain expert's demos: consecutive ones first
 DEMO_SETS = sorted(
-    {(p.n_demos, p.demo_seed) for p in PROFILES.values() if TASK in p.tasks and not p.perturb_waypoints},
-    key=lambda demos: demos[::-1],  # by first seed, then size
+    {p.demo_layouts for p in PROFILES.values() if TASK in p.tasks and not p.perturb_waypoints},
+    key=lambda seeds: (seeds != tuple(range(seeds[0], seeds[0] + len(seeds))), seeds[0], len(seeds)),
 )
+
+
+def set_name(seeds: tuple[int, ...]) -> str:
+    if seeds == tuple(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return f"{len(seeds)} listed ({seeds[0]}, ..., {seeds[-1]})"
 
 
 def in_corner(pose: dict) -> bool:
@@ -40,33 +47,33 @@ def in_corner(pose: dict) -> bool:
 
 def coverage() -> dict:
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
-    seeds = {s for n, first in DEMO_SETS for s in range(first, first + n)} | set(range(EVAL_SEED, EVAL_SEED + EPISODES))
+    seeds = {s for demos in DEMO_SETS for s in demos} | set(range(EVAL_SEED, EVAL_SEED + EPISODES))
     corner = {s: in_corner(layout(s, env)[1]) for s in sorted(seeds)}
     env.close()
     inside = [s - EVAL_SEED for s in range(EVAL_SEED, EVAL_SEED + EPISODES) if corner[s]]
     outside = [i for i in range(EPISODES) if i not in inside]
     rows = []
-    for n, first in DEMO_SETS:
-        for profile, runs in sorted(cached_evaluations(EPISODES, n, first, by_profile=True).items()):
+    for demos in DEMO_SETS:
+        for profile, runs in sorted(cached_evaluations(EPISODES, demos, by_profile=True).items()):
             rows.append(
                 {
                     "profile": profile,
-                    "demos": f"{first}-{first + n - 1}",
+                    "demos": set_name(demos),
                     "runs": len(runs),
                     "corner_not_picked": sum(run[i] for run in runs for i in inside),
                     "elsewhere_not_picked": sum(run[i] for run in runs for i in outside),
                 }
             )
     totals = {}
-    for n, first in DEMO_SETS:
-        name = f"{first}-{first + n - 1}"
+    for demos in DEMO_SETS:
+        name = set_name(demos)
         mine = [r for r in rows if r["demos"] == name]
         if not mine:
             continue
         runs = sum(r["runs"] for r in mine)
         totals[name] = {
             "runs": runs,
-            "demo_layouts_in_corner": sum(corner[s] for s in range(first, first + n)),
+            "demo_layouts_in_corner": sum(corner[s] for s in demos),
             "corner": sum(r["corner_not_picked"] for r in mine) / (runs * len(inside)),
             "elsewhere": sum(r["elsewhere_not_picked"] for r in mine) / (runs * len(outside)),
         }

@@ -22,6 +22,7 @@ class Profile:
     train_seeds: tuple[int, ...]
     n_demos: int = 30
     demo_seed: int = 0  # demos use seeds [demo_seed, ...); evaluation seeds start far away
+    demo_seeds: tuple[int, ...] = ()  # the demos' seeds listed instead (`lerobot-panda-record --seed-list`)
     eval_seed: int = 100_000
     eval_episodes: int = 50
     image_size: tuple[int, int] | None = None
@@ -45,6 +46,19 @@ class Profile:
     # ACT's runs live in its run directory (same ACT arguments, checked), so they are trained once for both
     act_from: str | None = None
 
+    def __post_init__(self) -> None:
+        if self.demo_seeds and (len(self.demo_seeds) != self.n_demos or self.demo_seed):
+            raise ValueError(f"profile {self.name!r}: `demo_seeds` must list `n_demos` seeds and leave `demo_seed` 0")
+
+    @property
+    def demo_layouts(self) -> tuple[int, ...]:
+        """The seeds of the demos' layouts (the expert's attempts; it succeeded on each in every profile here)."""
+        return self.demo_seeds or tuple(range(self.demo_seed, self.demo_seed + self.n_demos))
+
+
+# `python benchmarks/spread_demos.py`'s choice (a test checks it reproduces them)
+SPREAD_DEMO_SEEDS = (33, 110, 160, 431, 483, 485, 548, 552, 662, 734, 875, 881, 906, 949, 971, 1059, 1140, 1297,
+                     1334, 1507, 1902, 1912, 2138, 2148, 2183, 2429, 2435, 2441, 2479, 2812)  # fmt: skip
 
 # QIL's default normalization, given to both: ACT's own mapping leaves observation.environment_state raw.
 _NORMALIZE_ENV = "--policy.normalization_mapping=" + json.dumps(
@@ -407,6 +421,16 @@ PROFILES = {
         name="cpu-4k-ring-corner",
         train_seeds=(1,),
         demo_seed=1171,
+    ),
+    # `cpu-4k-ring-relative` on 30 demo seeds of 0-2999 chosen to lie near every layout
+    # (`spread_demos.py`: greedy k-medoids on the red ring's and stand's poses): the 50 evaluation layouts lie
+    # 1.23 jitter units from their nearest demo (median; max 1.74) against 1.36 (2.35) for seeds 0-29 and
+    # 1.11 (1.56) for seeds 0-99. Does the pick follow that coverage rather than the number of demos?
+    "cpu-4k-ring-spread": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-spread",
+        train_seeds=(1,),
+        demo_seeds=SPREAD_DEMO_SEEDS,
     ),
     "cpu-ring-relative-recovery": replace(
         _CPU,

@@ -54,15 +54,14 @@ def layout(seed: int, env: gym.Env) -> tuple[tuple[int, int, int], dict]:
 
 
 def cached_evaluations(
-    episodes: int, n_demos: int = DEMO_SEEDS, demo_seed: int = 0, by_profile: bool = False
+    episodes: int, demos: tuple[int, ...] = tuple(range(DEMO_SEEDS)), by_profile: bool = False
 ) -> dict[str, list]:
     """Per observation layout ('by colour' / 'by position'), or per profile if `by_profile`, each cached run's
-    not-picked flags per episode, over the runs trained on the plain expert's demos of seeds `demo_seed`
-    to `demo_seed + n_demos - 1`."""
+    not-picked flags per episode, over the runs trained on the plain expert's demos of the seeds `demos`."""
     runs, trainings = collections.defaultdict(list), set()
     for result in sorted((HERE / "runs").glob(f"*/{TASK}/*/result.json")):
         profile = PROFILES.get(result.parts[-4])
-        if profile is None or (profile.n_demos, profile.demo_seed) != (n_demos, demo_seed):
+        if profile is None or profile.demo_layouts != demos:
             continue
         if profile.perturb_waypoints or "--new-layouts" in " ".join(profile.recovery_args):
             continue

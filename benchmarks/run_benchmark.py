@@ -46,6 +46,7 @@ def record_demos(profile: Profile, task: str) -> Path:
         profile.action_type,
         profile.sort_distractors,
         profile.perturb_waypoints,
+        profile.demo_seeds,
     )
 
 

@@ -56,3 +56,39 @@ def test_a_perturbed_demos_profile_records_with_the_flag_and_evaluates_without(m
     record_demos(profile, "RingInsertion-v0")
     record_demos(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
     assert "--perturb-waypoints" in commands[0] and "--perturb-waypoints" not in commands[1]
+
+
+def test_a_listed_seeds_profile_records_exactly_those_seeds(monkeypatch):
+    import measure
+    from profiles import PROFILES, SPREAD_DEMO_SEEDS
+    from run_benchmark import record_demos
+
+    commands = []
+    monkeypatch.setattr(measure.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
+    record_demos(PROFILES["cpu-4k-ring-spread"], "RingInsertion-v0")
+    record_demos(PROFILES["cpu-4k-ring-corner"], "RingInsertion-v0")
+    listed, consecutive = commands
+    assert listed[listed.index("--seed-list") + 1] == ",".join(map(str, SPREAD_DEMO_SEEDS)) and "--seed" not in listed
+    assert consecutive[consecutive.index("--seed") + 1] == "1171" and "--seed-list" not in consecutive
+    assert PROFILES["cpu-4k-ring-corner"].demo_layouts == tuple(range(1171, 1201))
+
+
+def test_listed_demo_seeds_must_be_as_many_as_the_demos():
+    from dataclasses import replace
+
+    from profiles import PROFILES
+
+    with pytest.raises(ValueError, match="must list `n_demos` seeds"):
+        replace(PROFILES["cpu-4k-ring-spread"], n_demos=10)
+
+
+def test_the_spread_profile_lists_the_seeds_spread_demos_chooses():
+    """The profile's seeds are `spread_demos.py`'s output on today's env, and they spread wider than seeds 0-29:
+    a nearer nearest demo for the evaluation layouts at the median and the worst."""
+    import spread_demos
+    from profiles import SPREAD_DEMO_SEEDS
+
+    assert spread_demos.spread_seeds() == SPREAD_DEMO_SEEDS
+    evaluation = spread_demos.features(range(100_000, 100_050))
+    spread, consecutive = spread_demos.gaps(SPREAD_DEMO_SEEDS, evaluation), spread_demos.gaps(range(30), evaluation)
+    assert spread["median"] < consecutive["median"] and spread["max"] < consecutive["max"]

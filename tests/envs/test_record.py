@@ -308,6 +308,34 @@ def test_perturbed_demos_keep_the_layouts_and_refuse_a_plain_root(tmp_path):
     assert sorted(p.stat().st_mtime_ns for p in plain.rglob("*") if p.is_file()) == before
 
 
+def test_seed_list_records_those_layouts_in_order_and_refuses_another_list(tmp_path):
+    from lerobot_env_panda.panda_env import PandaEnv
+
+    root = tmp_path / "listed"
+    run_cli(record_args(root, episodes=2, extra=("--seed-list", "12,5,9")))
+    ds = load(root)
+    env = PandaEnv("StackCubes-v0", obs_type="state")
+    firsts = [ds[int(i)]["observation.environment_state"].numpy() for i in ds.meta.episodes["dataset_from_index"]]
+    for first, seed in zip(firsts, (12, 5), strict=True):
+        np.testing.assert_allclose(first, env.reset(seed=seed)[0]["environment_state"], atol=1e-6)
+    assert json.loads((root / STATE_FILE).read_text())["next_seed"] == 9
+    result = run_cli(record_args(root, episodes=3, extra=("--seed-list", "12,5,8")), check=False)
+    assert result.returncode == 2 and "seed_list [12, 5, 9] (asked [12, 5, 8])" in result.stderr
+    resumed = run_cli(record_args(root, episodes=3, extra=("--seed-list", "12,5,9")))
+    assert json.loads(resumed.stdout[resumed.stdout.index("{") :])["next_seed"] is None
+    assert load(root).meta.total_episodes == 3
+
+
+def test_used_up_seed_list_is_an_error_that_keeps_the_root(tmp_path):
+    """Every listed seed fails (a 5-step time limit): the recorder says so and leaves its empty root committed."""
+    root = tmp_path / "used_up"
+    result = run_cli(record_args(root, episodes=1, extra=("--seed-list", "3,4", "--max-steps", "5")), check=False)
+    assert result.returncode == 1 and "`--seed-list` is used up with 0 of 1 episodes (2 discarded)" in result.stderr
+    state = json.loads((root / STATE_FILE).read_text())
+    assert state["next_seed"] is None and state["discarded"] == 2 and state["committed"]["episodes"] == 0
+    assert json.loads((root / "meta" / "info.json").read_text())["total_episodes"] == 0
+
+
 def test_root_that_is_not_a_dataset_is_refused(tmp_path):
     (tmp_path / "notes.txt").write_text("keep me")
     result = run_cli(record_args(tmp_path), check=False)
@@ -323,6 +351,10 @@ def test_root_that_is_not_a_dataset_is_refused(tmp_path):
         (["--obs-type", "rgb"], "`--obs-type` 'rgb' is unknown"),
         (["--action-type", "ee"], "`--action-type` 'ee' is unknown"),
         (["--repo-id", "noslash"], "`--repo-id` 'noslash' must look like 'user/name'"),
+        (["--seed-list", "1,x"], "'1,x' is not a comma-separated list of integers"),
+        (["--seed-list", "4,4"], "'4,4' must hold distinct non-negative seeds"),
+        (["--seed-list", "4", "--episodes", "2"], "`--seed-list` holds 1 seeds, fewer than `--episodes` (2)"),
+        (["--seed-list", "4", "--seed", "3"], "not allowed with argument"),
     ],
 )
 def test_bad_arguments_get_clear_errors(tmp_path, capsys, args, message):

@@ -1,12 +1,14 @@
 """``lerobot-panda-record``: roll out a scripted expert and write a LeRobotDataset (v3).
 
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
-        --root /tmp/panda_stack_cubes [--seed 0] [--obs-type pixels_agent_pos] [--object-offsets] \\
-        [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] [--push-to-hub]
+        --root /tmp/panda_stack_cubes [--seed 0 | --seed-list 3,17,42] [--obs-type pixels_agent_pos] \\
+        [--object-offsets] [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
-``i`` uses seed ``seed + i``; the next seed is stored in ``meta/panda_recorder.json`` with each
-commit, so a resumed run never repeats one and records what an uninterrupted run would have.
+``i`` uses seed ``seed + i``, or the ``i``-th seed of ``--seed-list`` (layouts chosen by hand or by a
+coverage criterion; a list used up before ``--episodes`` successes is an error); the next seed is
+stored in ``meta/panda_recorder.json`` with each commit, so a resumed run never repeats one and
+records what an uninterrupted run would have.
 Frames hold the observation before the action, the action, and the task's instruction as
 ``task``; fps is the env's control rate. Camera frames are encoded as videos (LeRobot's
 default codec). ``--perturb-waypoints`` records the perturbed expert (``experts.base``), its
@@ -165,7 +167,10 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
             "next_seed": args.seed,
             "discarded": 0,
             "perturb_waypoints": args.perturb_waypoints,
+            "seed_list": args.seed_list,
         }
+        if args.seed_list:
+            state["next_seed"] = args.seed_list[0]
         commit(root, state)
         return state
     state = read_state(root)
@@ -193,6 +198,8 @@ def check_compatible(
     perturbed = state.get("perturb_waypoints", False)  # roots recorded before the flag existed: False
     if perturbed != args.perturb_waypoints:
         problems.append(f"perturb_waypoints {perturbed} (asked {args.perturb_waypoints})")
+    if state.get("seed_list") != args.seed_list:  # roots recorded before the option existed: None
+        problems.append(f"seed_list {state.get('seed_list')} (asked {args.seed_list})")
     if info.get("fps") != CONTROL_HZ:
         problems.append(f"fps {info.get('fps')} (env runs at {CONTROL_HZ})")
     stored = {k: (v["dtype"], list(v["shape"])) for k, v in info["features"].items() if k in features}
@@ -205,6 +212,15 @@ def check_compatible(
             problems.append(f"{key} names {names} (asked {asked})")
     if problems:
         raise RecorderError(f"`--root` {root} holds an incompatible dataset: " + "; ".join(problems))
+
+
+def following(state: dict[str, Any], seed: int) -> int | None:
+    """The seed of the attempt after ``seed``'s: the next consecutive one, or the seed list's next (None at its end)."""
+    seeds = state.get("seed_list")
+    if seeds is None:
+        return seed + 1
+    index = seeds.index(seed) + 1
+    return seeds[index] if index < len(seeds) else None
 
 
 def write_episode(
@@ -220,7 +236,7 @@ def write_episode(
     staged.save_episode()
     staged.finalize()
     publish(root, staged.root)
-    state["next_seed"] = seed + 1
+    state["next_seed"] = following(state, seed)
     commit(root, state)
 
 
@@ -267,11 +283,13 @@ def record_through(
         with tqdm(total=args.episodes, initial=start_count, desc=args.task, unit="ep") as bar:
             while dataset.meta.total_episodes < args.episodes and not stop.requested:
                 seed = state["next_seed"]
+                if seed is None:  # `--seed-list` used up
+                    break
                 frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints)
                 if stop.requested:
                     break
                 if not success:
-                    state["next_seed"], state["discarded"] = seed + 1, state["discarded"] + 1
+                    state["next_seed"], state["discarded"] = following(state, seed), state["discarded"] + 1
                     discarded_now += 1
                     write_json_atomically(args.root / STATE_FILE, state)
                     logger.warning("seed %d: the expert failed; episode discarded", seed)
@@ -292,7 +310,19 @@ def record_through(
         "next_seed": state["next_seed"],
         "seconds": round(time.perf_counter() - started, 2),
         "stopped_early": dataset.meta.total_episodes < args.episodes,
+        "seeds_used_up": state["next_seed"] is None and dataset.meta.total_episodes < args.episodes,
     }
+
+
+def seed_list(text: str) -> list[int]:
+    """``--seed-list``'s value: distinct non-negative integers, comma-separated."""
+    try:
+        seeds = [int(item) for item in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers") from None
+    if min(seeds) < 0 or len(set(seeds)) < len(seeds):
+        raise argparse.ArgumentTypeError(f"{text!r} must hold distinct non-negative seeds")
+    return seeds
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -301,7 +331,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--episodes", type=int, required=True, help="successful episodes wanted in the dataset")
     parser.add_argument("--repo-id", required=True, help="dataset id, 'user/name'")
     parser.add_argument("--root", type=Path, required=True, help="dataset directory (created or resumed)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first attempt (attempt i: seed + i)")
+    seeds = parser.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=0, help="seed of the first attempt (attempt i: seed + i)")
+    seeds.add_argument(
+        "--seed-list", type=seed_list, help="comma-separated seeds to attempt in this order instead (attempt i: the i-th)"
+    )
     parser.add_argument("--obs-type", default="pixels_agent_pos", help=f"one of {OBS_TYPES}")
     parser.add_argument("--width", type=int, default=128, help="camera image width")
     parser.add_argument("--height", type=int, default=128, help="camera image height")
@@ -336,6 +370,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(f"`--action-type` {args.action_type!r} is unknown; choose one of {ACTION_TYPES}")
     if args.episodes < 1:
         parser.error(f"`--episodes` ({args.episodes}) must be >= 1")
+    if args.seed_list and len(args.seed_list) < args.episodes:
+        parser.error(f"`--seed-list` holds {len(args.seed_list)} seeds, fewer than `--episodes` ({args.episodes})")
     if not re.fullmatch(r"[\w.-]+/[\w.-]+", args.repo_id):
         parser.error(f"`--repo-id` {args.repo_id!r} must look like 'user/name'")
     if min(args.width, args.height) < 8:
@@ -352,6 +388,13 @@ def main(argv: list[str] | None = None) -> None:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
     print(json.dumps(report, indent=2))
+    if report["seeds_used_up"]:
+        print(
+            f"error: `--seed-list` is used up with {report['episodes']} of {args.episodes} episodes "
+            f"({report['discarded_total']} discarded): record into a new root with more seeds",
+            file=sys.stderr,
+        )
+        sys.exit(1)
     if report["stopped_early"]:
         print(f"stopped early: rerun the same command to resume to {args.episodes} episodes", file=sys.stderr)
         sys.exit(130)
