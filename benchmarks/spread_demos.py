@@ -64,7 +64,8 @@ def gaps(demo_seeds, eval_points: np.ndarray) -> dict:
     """Distance (jitter units) from each evaluation layout to its nearest demo layout: median, p90, max."""
     demos = features(demo_seeds)
     nearest = np.linalg.norm(eval_points[:, None] - demos[None], axis=2).min(1)
-    return {k: round(float(v), 2) for k, v in zip(("median", "p90", "max"), np.percentile(nearest, [50, 90, 100]))}
+    quantiles = np.percentile(nearest, [50, 90, 100])
+    return {k: round(float(v), 2) for k, v in zip(("median", "p90", "max"), quantiles, strict=True)}
 
 
 def main() -> None:
@@ -74,7 +75,12 @@ def main() -> None:
     args = parser.parse_args()
     seeds = spread_seeds(args.n, args.candidates)
     eval_points = features(range(EVAL_SEED, EVAL_SEED + EVAL_EPISODES))
-    sets = {"seeds 0-29": range(30), "seeds 1171-1200 (cpu-4k-ring-corner)": range(1171, 1201), "seeds 0-99 (cpu-100demos-ring)": range(100), "spread": seeds}
+    sets = {
+        "seeds 0-29": range(30),
+        "seeds 1171-1200 (cpu-4k-ring-corner)": range(1171, 1201),
+        "seeds 0-99 (cpu-100demos-ring)": range(100),
+        "spread": seeds,
+    }
     result = {"seeds": list(seeds), "gaps": {name: gaps(s, eval_points) for name, s in sets.items()}}
     out = Path(__file__).resolve().parent / "results" / "spread_demos"
     out.with_suffix(".json").write_text(json.dumps(result, indent=1))

@@ -334,7 +334,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     seeds = parser.add_mutually_exclusive_group()
     seeds.add_argument("--seed", type=int, default=0, help="seed of the first attempt (attempt i: seed + i)")
     seeds.add_argument(
-        "--seed-list", type=seed_list, help="comma-separated seeds to attempt in this order instead (attempt i: the i-th)"
+        "--seed-list",
+        type=seed_list,
+        help="comma-separated seeds to attempt in this order (attempt i: the i-th)",
     )
     parser.add_argument("--obs-type", default="pixels_agent_pos", help=f"one of {OBS_TYPES}")
     parser.add_argument("--width", type=int, default=128, help="camera image width")
