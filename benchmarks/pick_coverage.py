@@ -8,7 +8,11 @@ reward; QIL's `prior` mode or ACT; the plain expert's demos) and counts the ring
 and elsewhere, per profile and per demo set (seeds 0-29, 0-99, 1171-1200, the 30 consecutive seeds of
 0-2999 with the most corner layouts, profile `cpu-4k-ring-corner`, and the 30 seeds `spread_demos.py`
 chose to lie near every layout, `cpu-4k-ring-spread`); nothing is rolled out. `cpu-4k` and
-`cpu-100demos-ring` differ in the number of demos only.
+`cpu-100demos-ring` differ in the number of demos only. It also asks whether distance to the demos
+predicts the misses: per demo set, the share not picked among the evaluation layouts nearer and
+farther than the median from their nearest demo (`spread_demos.features`: the red ring's and stand's
+poses in jitter units), and the correlation over the 50 layouts of that distance with the share of the
+set's runs that miss the layout.
 
     python benchmarks/pick_coverage.py
 
@@ -22,6 +26,7 @@ import matplotlib
 import numpy as np
 from profiles import PROFILES
 from ring_arrangements import EVAL_SEED, HERE, TASK, cached_evaluations, layout
+from spread_demos import features
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -65,17 +70,24 @@ def coverage() -> dict:
                 }
             )
     totals = {}
+    evaluation = features(range(EVAL_SEED, EVAL_SEED + EPISODES))
     for demos in DEMO_SETS:
         name = set_name(demos)
         mine = [r for r in rows if r["demos"] == name]
         if not mine:
             continue
         runs = sum(r["runs"] for r in mine)
+        missed = np.mean([run for runs_ in cached_evaluations(EPISODES, demos).values() for run in runs_], axis=0)
+        distance = np.linalg.norm(evaluation[:, None] - features(demos)[None], axis=2).min(1)
+        near = distance <= np.median(distance)
         totals[name] = {
             "runs": runs,
             "demo_layouts_in_corner": sum(corner[s] for s in demos),
             "corner": sum(r["corner_not_picked"] for r in mine) / (runs * len(inside)),
             "elsewhere": sum(r["elsewhere_not_picked"] for r in mine) / (runs * len(outside)),
+            "near_half": float(missed[near].mean()),
+            "far_half": float(missed[~near].mean()),
+            "distance_correlation": float(np.corrcoef(distance, missed)[0, 1]),
         }
     return {
         "corner_layouts": [EVAL_SEED + i for i in inside],
@@ -92,11 +104,19 @@ def markdown(result: dict) -> str:
         f"Corner: the red ring in the middle slot, y < 0.15 m, yaw < 0 ({n_in} of the {n_in + n_out} evaluation "
         f"layouts: {', '.join(map(str, result['corner_layouts']))}). Not picked: the share of (run, layout) episodes."
     )
-    lines += ["", "| demo seeds | runs | demo layouts in the corner | not picked, corner | not picked, elsewhere |"]
-    lines.append("|---|---|---|---|---|")
+    lines += [
+        "",
+        "Nearer / farther half: the evaluation layouts nearer / farther than the median from their nearest demo "
+        "(red ring's and stand's poses in jitter units); r: the correlation over the 50 layouts of that distance "
+        "with the share of runs that miss the layout.",
+    ]
+    lines += ["", "| demo seeds | runs | demo layouts in the corner | not picked, corner | not picked, elsewhere "]
+    lines[-1] += "| not picked, nearer half | farther half | r |"
+    lines.append("|---|---|---|---|---|---|---|---|")
     for n, t in result["totals"].items():
         shares = f"{100 * t['corner']:.0f}% | {100 * t['elsewhere']:.0f}%"
-        lines.append(f"| {n} | {t['runs']} | {t['demo_layouts_in_corner']} | {shares} |")
+        by_distance = f"{100 * t['near_half']:.0f}% | {100 * t['far_half']:.0f}% | {t['distance_correlation']:.2f}"
+        lines.append(f"| {n} | {t['runs']} | {t['demo_layouts_in_corner']} | {shares} | {by_distance} |")
     lines += ["", "Per profile (episodes not picked, summed over its runs):", ""]
     lines += [f"| profile | demo seeds | runs | corner (of {n_in} per run) | elsewhere (of {n_out} per run) |"]
     lines.append("|---|---|---|---|---|")
