@@ -429,7 +429,7 @@ PROFILES = {
     "cpu-4k-ring-spread": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-spread",
-        train_seeds=(1,),
+        train_seeds=(1, 2),
         demo_seeds=SPREAD_DEMO_SEEDS,
     ),
     "cpu-ring-relative-recovery": replace(
