@@ -426,6 +426,8 @@ PROFILES = {
     # (`spread_demos.py`: greedy k-medoids on the red ring's and stand's poses): the 50 evaluation layouts lie
     # 1.23 jitter units from their nearest demo (median; max 1.74) against 1.36 (2.35) for seeds 0-29 and
     # 1.11 (1.56) for seeds 0-99. Does the pick follow that coverage rather than the number of demos?
+    # Measured (seeds 1, 2): QIL 30, 20% (40, 32% on seeds 0-29), ACT 20, 18% (28, 26%), ring picked 138 of 200
+    # episodes (155): no; the corner is missed as before (benchmarks/README).
     "cpu-4k-ring-spread": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-spread",
