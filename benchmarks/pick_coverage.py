@@ -26,7 +26,7 @@ import matplotlib
 import numpy as np
 from profiles import PROFILES
 from ring_arrangements import EVAL_SEED, HERE, TASK, cached_evaluations, layout
-from spread_demos import features
+from spread_demos import features, nearest_demo
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -78,7 +78,7 @@ def coverage() -> dict:
             continue
         runs = sum(r["runs"] for r in mine)
         missed = np.mean([run for runs_ in cached_evaluations(EPISODES, demos).values() for run in runs_], axis=0)
-        distance = np.linalg.norm(evaluation[:, None] - features(demos)[None], axis=2).min(1)
+        distance = nearest_demo(demos, evaluation)
         near = distance <= np.median(distance)
         totals[name] = {
             "runs": runs,

@@ -60,10 +60,14 @@ def spread_seeds(n: int = 30, candidates: int = 3000) -> tuple[int, ...]:
     return tuple(sorted(chosen))  # candidate i is seed i
 
 
+def nearest_demo(demo_seeds, points: np.ndarray) -> np.ndarray:
+    """Distance (jitter units) from each row of `points` (layout features) to its nearest demo layout."""
+    return np.linalg.norm(points[:, None] - features(demo_seeds)[None], axis=2).min(1)
+
+
 def gaps(demo_seeds, eval_points: np.ndarray) -> dict:
-    """Distance (jitter units) from each evaluation layout to its nearest demo layout: median, p90, max."""
-    demos = features(demo_seeds)
-    nearest = np.linalg.norm(eval_points[:, None] - demos[None], axis=2).min(1)
+    """Distance (jitter units) from the evaluation layouts to their nearest demo layout: median, p90, max."""
+    nearest = nearest_demo(demo_seeds, eval_points)
     quantiles = np.percentile(nearest, [50, 90, 100])
     return {k: round(float(v), 2) for k, v in zip(("median", "p90", "max"), quantiles, strict=True)}
 
