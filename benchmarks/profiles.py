@@ -416,6 +416,7 @@ PROFILES = {
     # slot, y < 0.15 m, yaw < 0; 7 of these 30 against 2 of seeds 0-29; each ring arrangement 3-7 times):
     # do the rings not picked there follow the demos' coverage? Evaluated on the same 50 seeds. Measured (QIL,
     # seed 1): 4 of the 7 corner layouts missed (7 on seeds 0-29), 12 of the other 43 (5); success 20% (40%).
+    # ACT seed 1: 3 of 7 (7), 9 of 43 (5); success 16% (28%).
     "cpu-4k-ring-corner": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-corner",
