@@ -57,27 +57,25 @@ def coverage() -> dict:
     env.close()
     inside = [s - EVAL_SEED for s in range(EVAL_SEED, EVAL_SEED + EPISODES) if corner[s]]
     outside = [i for i in range(EPISODES) if i not in inside]
-    rows = []
-    for demos in DEMO_SETS:
-        for profile, runs in sorted(cached_evaluations(EPISODES, demos, by_profile=True).items()):
-            rows.append(
-                {
-                    "profile": profile,
-                    "demos": set_name(demos),
-                    "runs": len(runs),
-                    "corner_not_picked": sum(run[i] for run in runs for i in inside),
-                    "elsewhere_not_picked": sum(run[i] for run in runs for i in outside),
-                }
-            )
-    totals = {}
+    rows, totals = [], {}
     evaluation = features(range(EVAL_SEED, EVAL_SEED + EPISODES))
     for demos in DEMO_SETS:
-        name = set_name(demos)
-        mine = [r for r in rows if r["demos"] == name]
-        if not mine:
+        name, by_profile = set_name(demos), cached_evaluations(EPISODES, demos, by_profile=True)
+        if not by_profile:
             continue
+        mine = [
+            {
+                "profile": profile,
+                "demos": name,
+                "runs": len(runs),
+                "corner_not_picked": sum(run[i] for run in runs for i in inside),
+                "elsewhere_not_picked": sum(run[i] for run in runs for i in outside),
+            }
+            for profile, runs in sorted(by_profile.items())
+        ]
+        rows += mine
         runs = sum(r["runs"] for r in mine)
-        missed = np.mean([run for runs_ in cached_evaluations(EPISODES, demos).values() for run in runs_], axis=0)
+        missed = np.mean([run for runs_ in by_profile.values() for run in runs_], axis=0)
         distance = nearest_demo(demos, evaluation)
         near = distance <= np.median(distance)
         totals[name] = {

@@ -164,13 +164,11 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
         state = {
             "task": args.task,
             "obs_type": args.obs_type,
-            "next_seed": args.seed,
+            "next_seed": args.seed_list[0] if args.seed_list else args.seed,
             "discarded": 0,
             "perturb_waypoints": args.perturb_waypoints,
             "seed_list": args.seed_list,
         }
-        if args.seed_list:
-            state["next_seed"] = args.seed_list[0]
         commit(root, state)
         return state
     state = read_state(root)
