@@ -464,6 +464,17 @@ PROFILES = {
     "cpu-demo-relative": _with_shared_arg(
         _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True
     ),
+    # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 96, 94%) on the other two tasks,
+    # StackCubes pooled from it: the configuration a user copies, measured on the whole suite.
+    "cpu-demo-relative-all": _with_shared_arg(
+        _DEMO,
+        *_NO_DROPOUT,
+        name="cpu-demo-relative-all",
+        tasks=TASKS[1:],
+        qil_args=_QIL,
+        object_offsets=True,
+        seeds_from=("cpu-demo-relative",),
+    ),
     "gpu": Profile(
         name="gpu",
         tasks=("StackCubes-v0",),

@@ -92,3 +92,20 @@ def test_the_spread_profile_lists_the_seeds_spread_demos_chooses():
     evaluation = spread_demos.features(range(100_000, 100_050))
     spread, consecutive = spread_demos.gaps(SPREAD_DEMO_SEEDS, evaluation), spread_demos.gaps(range(30), evaluation)
     assert spread["median"] < consecutive["median"] and spread["max"] < consecutive["max"]
+
+
+def test_every_profile_pools_and_shares_only_runs_of_its_own_settings():
+    """A profile's `seeds_from` and `act_from` partners must differ from it only in what pooling allows, else its
+    report would mix settings; `planned_runs` exits on such a pair, so one mistyped profile fails here first."""
+    from profiles import PROFILES
+    from run_benchmark import planned_runs, report_tasks
+
+    for profile in PROFILES.values():
+        runs = planned_runs(profile, report_tasks(profile), ["qil", "act"])
+        assert {task for _, task, _, _ in runs} == set(report_tasks(profile)), profile.name
+    pooled = planned_runs(PROFILES["cpu-demo-relative-all"], report_tasks(PROFILES["cpu-demo-relative-all"]), ["qil"])
+    assert {(owner.name, task) for owner, task, _, _ in pooled} == {
+        ("cpu-demo-relative-all", "BoxLid-v0"),
+        ("cpu-demo-relative-all", "RingInsertion-v0"),
+        ("cpu-demo-relative", "StackCubes-v0"),
+    }
