@@ -435,6 +435,16 @@ PROFILES = {
         train_seeds=(1, 2),
         demo_seeds=SPREAD_DEMO_SEEDS,
     ),
+    # `cpu-4k-ring-relative` at dropout 0.2 for both policies. Dropout 0 cost both policies on RingInsertion at
+    # 12000 steps (`cpu-ring-nodropout`) and at `make demo`'s 3000 (`cpu-demo-relative-all`), where it lifted
+    # StackCubes: does the ring want more than ACT's 0.1? Training seed 1 (QIL 40%, ACT 28% at 0.1).
+    "cpu-4k-ring-dropout02": _with_shared_arg(
+        _RING_4K_RELATIVE,
+        "--policy.dropout=0.1",
+        "--policy.dropout=0.2",
+        name="cpu-4k-ring-dropout02",
+        train_seeds=(1,),
+    ),
     "cpu-ring-relative-recovery": replace(
         _CPU,
         name="cpu-ring-relative-recovery",

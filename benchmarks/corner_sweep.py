@@ -1,0 +1,137 @@
+"""The pick's hard corner of RingInsertion-v0, probed in the simulator: is it the red ring's yaw or its place?
+
+`pick_coverage.py` found the rings not picked concentrated where the red ring lies in the middle slot, on
+the robot's side of its row (y < 0.15 m) and turned clockwise (yaw < 0). This rolls a checkpoint out (the
+loop of `rollout.py`) on every evaluation layout (seeds from 100000) with the red ring in the middle slot,
+once as the seed lays it out and once per variant with the red ring re-posed before the first step, the
+rest of the layout unchanged: its yaw set to each of `YAWS`, or moved `DY` away from the robot (out of the
+corner, inside the jitter's range). An episode stops once the ring is picked or after `PICK_STEPS` steps
+(the expert picks it by step 68). If the misses follow the yaw, the corner is the ring's orientation; if
+they follow the place, its position relative to what the demos show.
+
+Results in `results/corner_sweep_<name>.{json,md,png}`.
+
+    python benchmarks/corner_sweep.py --name relative_all_seed2 --checkpoint qil=runs/.../pretrained_model act=...
+"""
+
+import argparse
+import json
+
+import gymnasium as gym
+import matplotlib
+import numpy as np
+from lerobot.utils.import_utils import register_third_party_plugins
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+register_third_party_plugins()
+from lerobot_env_panda.tasks.base import yaw_quat  # noqa: E402
+from pick_coverage import in_corner  # noqa: E402
+from ring_arrangements import EVAL_SEED, HERE, TASK, layout  # noqa: E402
+from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
+
+EPISODES = 50
+YAWS = (-12, 0, 12)  # deg, inside the 12-gon's [-15, 15) symmetric range
+DY = 0.015  # m: a corner ring (y in [0.135, 0.15)) moves to [0.15, 0.165)
+PICK_STEPS = 100
+
+
+def variants() -> dict[str, dict]:
+    return {
+        "as laid out": {},
+        **{f"yaw {y:+d}": {"yaw": np.radians(y)} for y in YAWS},
+        f"y +{DY * 100:.1f} cm": {"dy": DY},
+    }
+
+
+def repose(env: gym.Env, yaw: float | None = None, dy: float = 0.0) -> None:
+    """Make the env's next resets lay the red ring out at `yaw` and `dy` further from the robot."""
+    task = env.unwrapped.task_spec
+    randomize = type(task).randomize.__get__(task)  # the class's, so repeated calls do not stack
+
+    def reposed(model, data, rng):
+        randomize(model, data, rng)
+        adr = model.joint("ring_red").qposadr[0]
+        data.qpos[adr + 1] += dy
+        if yaw is not None:
+            data.qpos[adr + 3 : adr + 7] = yaw_quat(yaw)
+
+    task.randomize = reposed
+
+
+def picked(policy, pre, post, env, seed: int, change: dict) -> bool:
+    repose(env, **change)
+    for i, (_, info, _, _) in enumerate(steps(policy, pre, post, env, seed)):
+        if info["subtasks"]["ring_picked"]:
+            return True
+        if i + 1 >= PICK_STEPS:
+            return False
+    return False
+
+
+def middle_slot_layouts() -> dict[str, list[int]]:
+    env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
+    poses = {s: layout(s, env)[1] for s in range(EVAL_SEED, EVAL_SEED + EPISODES)}
+    env.close()
+    middle = [s for s, pose in poses.items() if pose["slot"] == 1]
+    return {
+        "corner": [s for s in middle if in_corner(poses[s])],
+        "rest of the middle slot": [s for s in middle if not in_corner(poses[s])],
+    }
+
+
+def sweep(checkpoint: str, layouts: dict[str, list[int]]) -> dict[str, dict[str, list[bool]]]:
+    out = {}
+    for label, change in variants().items():
+        episode = lambda policy, pre, post, env, seed, change=change: picked(policy, pre, post, env, seed, change)  # noqa: E731
+        out[label] = roll_out_sets(checkpoint, TASK, episode, layouts, ensembled_overrides(checkpoint))
+    return out
+
+
+def write(name: str, layouts: dict, results: dict) -> None:
+    stem = HERE / "results" / f"corner_sweep_{name}"
+    stem.with_suffix(".json").write_text(json.dumps({"layouts": layouts, "picked": results}, indent=1) + "\n")
+    groups, labels = list(layouts), list(variants())
+    lines = [
+        f"### Rings picked with the red ring re-posed: `corner_sweep.py --name {name}`",
+        "",
+        f"Evaluation layouts (seeds {EVAL_SEED}-{EVAL_SEED + EPISODES - 1}) with the red ring in the middle slot: "
+        + "; ".join(f"{g} {len(layouts[g])} ({', '.join(map(str, layouts[g]))})" for g in groups)
+        + f". Ensembled, QIL `prior`; an episode stops at the pick or after {PICK_STEPS} steps.",
+        "",
+        "| red ring | " + " | ".join(f"{ckpt}, {g}" for ckpt in results for g in groups) + " |",
+        "|---" * (1 + len(results) * len(groups)) + "|",
+    ]
+    for label in labels:
+        cells = [f"{sum(results[c][label][g])} / {len(results[c][label][g])}" for c in results for g in groups]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.6), sharey=True)
+    for ax, g in zip(np.atleast_1d(axes), groups, strict=True):
+        for ckpt, by_variant in results.items():
+            ax.plot(labels, [np.mean(by_variant[label][g]) for label in labels], "o-", label=ckpt)
+        ax.set_title(f"{g} ({len(layouts[g])} layouts)")
+        ax.tick_params(axis="x", rotation=35)
+        ax.set_ylim(-0.05, 1.05)
+    np.atleast_1d(axes)[0].set_ylabel("share of rings picked")
+    np.atleast_1d(axes)[0].legend()
+    fig.tight_layout()
+    fig.savefig(stem.with_suffix(".png"), dpi=110)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--name", required=True)
+    parser.add_argument("--checkpoint", nargs="+", required=True, metavar="LABEL=PATH")
+    args = parser.parse_args()
+    layouts = middle_slot_layouts()
+    results = {}
+    for spec in args.checkpoint:
+        label, path = spec.split("=", 1)
+        results[label] = sweep(path, layouts)
+    write(args.name, layouts, results)
+
+
+if __name__ == "__main__":
+    main()
