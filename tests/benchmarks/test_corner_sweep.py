@@ -1,0 +1,28 @@
+"""corner_sweep.py's re-posing of the red ring: only the ring moves, as asked, and a new variant replaces the last."""
+
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
+
+
+def test_repose_moves_only_the_red_ring_and_does_not_stack():
+    from corner_sweep import repose
+
+    env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state")
+    try:
+        laid_out = env.reset(seed=100001)[0]["environment_state"]  # a corner layout: yaw < 0
+        assert laid_out[3] < 0
+        repose(env, yaw=np.radians(12), dy=0.015)
+        moved = env.reset(seed=100001)[0]["environment_state"]
+        np.testing.assert_allclose(moved[1], laid_out[1] + 0.015, atol=1e-9)
+        np.testing.assert_allclose(moved[3], np.radians(12), atol=1e-6)
+        np.testing.assert_array_equal(np.delete(moved, [1, 3]), np.delete(laid_out, [1, 3]))
+        repose(env, dy=0.015)  # the yaw of the last variant is gone and the shift is not added twice
+        again = env.reset(seed=100001)[0]["environment_state"]
+        np.testing.assert_allclose(again[[1, 3]], [laid_out[1] + 0.015, laid_out[3]], atol=1e-6)
+    finally:
+        env.close()
