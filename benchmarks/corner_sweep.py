@@ -2,12 +2,12 @@
 
 `pick_coverage.py` found the rings not picked concentrated where the red ring lies in the middle slot, on
 the robot's side of its row (y < 0.15 m) and turned clockwise (yaw < 0). This rolls a checkpoint out (the
-loop of `rollout.py`) on every evaluation layout (seeds from 100000) with the red ring in the middle slot,
-once as the seed lays it out and once per variant with the red ring re-posed before the first step, the
-rest of the layout unchanged: its yaw set to each of `YAWS`, or moved `DY` away from the robot (out of the
-corner, inside the jitter's range). An episode stops once the ring is picked or after `PICK_STEPS` steps
-(the expert picks it by step 68). If the misses follow the yaw, the corner is the ring's orientation; if
-they follow the place, its position relative to what the demos show.
+loop of `rollout.py`) on the 50 evaluation layouts (seeds from 100000), once as the seed lays each out and
+once per variant with the red ring re-posed before the first step, the rest of the layout unchanged: its
+yaw set to each of `YAWS`, its yaw mirrored (-yaw), or its y mirrored about its row's centre line (a
+corner ring moves to the far side of the row). Every variant stays inside the layouts' ranges. An episode
+stops once the ring is picked or after `PICK_STEPS` steps (the expert picks it by step 68). If the misses
+follow the yaw, the corner is the ring's orientation; if they follow the place, its position.
 
 Results in `results/corner_sweep_<name>.{json,md,png}`.
 
@@ -26,14 +26,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
-from lerobot_env_panda.tasks.base import yaw_quat  # noqa: E402
+from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat  # noqa: E402
+from lerobot_env_panda.tasks.ring_insertion import RING_ROW_Y  # noqa: E402
 from pick_coverage import in_corner  # noqa: E402
 from ring_arrangements import EVAL_SEED, HERE, TASK, layout  # noqa: E402
 from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 
 EPISODES = 50
 YAWS = (-12, 0, 12)  # deg, inside the 12-gon's [-15, 15) symmetric range
-DY = 0.015  # m: a corner ring (y in [0.135, 0.15)) moves to [0.15, 0.165)
 PICK_STEPS = 100
 
 
@@ -41,21 +41,25 @@ def variants() -> dict[str, dict]:
     return {
         "as laid out": {},
         **{f"yaw {y:+d}": {"yaw": np.radians(y)} for y in YAWS},
-        f"y +{DY * 100:.1f} cm": {"dy": DY},
+        "yaw mirrored": {"mirror_yaw": True},
+        "y mirrored": {"mirror_y": True},
     }
 
 
-def repose(env: gym.Env, yaw: float | None = None, dy: float = 0.0) -> None:
-    """Make the env's next resets lay the red ring out at `yaw` and `dy` further from the robot."""
+def repose(env: gym.Env, yaw: float | None = None, mirror_yaw: bool = False, mirror_y: bool = False) -> None:
+    """Make the env's next resets lay the red ring out at `yaw` or at minus its own, and/or with its y
+    mirrored about its row's centre line."""
     task = env.unwrapped.task_spec
     randomize = type(task).randomize.__get__(task)  # the class's, so repeated calls do not stack
 
     def reposed(model, data, rng):
         randomize(model, data, rng)
         adr = model.joint("ring_red").qposadr[0]
-        data.qpos[adr + 1] += dy
-        if yaw is not None:
-            data.qpos[adr + 3 : adr + 7] = yaw_quat(yaw)
+        if mirror_y:
+            data.qpos[adr + 1] = 2 * RING_ROW_Y - data.qpos[adr + 1]
+        new_yaw = -quat_yaw(data.qpos[adr + 3 : adr + 7]) if mirror_yaw else yaw
+        if new_yaw is not None:
+            data.qpos[adr + 3 : adr + 7] = yaw_quat(new_yaw)
 
     task.randomize = reposed
 
@@ -70,14 +74,15 @@ def picked(policy, pre, post, env, seed: int, change: dict) -> bool:
     return False
 
 
-def middle_slot_layouts() -> dict[str, list[int]]:
+def layout_groups() -> dict[str, list[int]]:
+    """The evaluation seeds with the red ring in the corner, elsewhere in the middle slot, in the other slots."""
     env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state")
     poses = {s: layout(s, env)[1] for s in range(EVAL_SEED, EVAL_SEED + EPISODES)}
     env.close()
-    middle = [s for s, pose in poses.items() if pose["slot"] == 1]
     return {
-        "corner": [s for s in middle if in_corner(poses[s])],
-        "rest of the middle slot": [s for s in middle if not in_corner(poses[s])],
+        "corner": [s for s, p in poses.items() if in_corner(p)],
+        "rest of the middle slot": [s for s, p in poses.items() if p["slot"] == 1 and not in_corner(p)],
+        "slots 0 and 2": [s for s, p in poses.items() if p["slot"] != 1],
     }
 
 
@@ -96,8 +101,9 @@ def write(name: str, layouts: dict, results: dict) -> None:
     lines = [
         f"### Rings picked with the red ring re-posed: `corner_sweep.py --name {name}`",
         "",
-        f"Evaluation layouts (seeds {EVAL_SEED}-{EVAL_SEED + EPISODES - 1}) with the red ring in the middle slot: "
-        + "; ".join(f"{g} {len(layouts[g])} ({', '.join(map(str, layouts[g]))})" for g in groups)
+        f"Evaluation layouts (seeds {EVAL_SEED}-{EVAL_SEED + EPISODES - 1}) by where the red ring lies: "
+        + "; ".join(f"{g} {len(layouts[g])}" for g in groups)
+        + f" (the corner's: {', '.join(map(str, layouts['corner']))})"
         + f". Ensembled, QIL `prior`; an episode stops at the pick or after {PICK_STEPS} steps.",
         "",
         "| red ring | " + " | ".join(f"{ckpt}, {g}" for ckpt in results for g in groups) + " |",
@@ -125,7 +131,7 @@ def main() -> None:
     parser.add_argument("--name", required=True)
     parser.add_argument("--checkpoint", nargs="+", required=True, metavar="LABEL=PATH")
     args = parser.parse_args()
-    layouts = middle_slot_layouts()
+    layouts = layout_groups()
     results = {}
     for spec in args.checkpoint:
         label, path = spec.split("=", 1)

@@ -14,15 +14,14 @@ def test_repose_moves_only_the_red_ring_and_does_not_stack():
 
     env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state")
     try:
-        laid_out = env.reset(seed=100001)[0]["environment_state"]  # a corner layout: yaw < 0
-        assert laid_out[3] < 0
-        repose(env, yaw=np.radians(12), dy=0.015)
+        laid_out = env.reset(seed=100001)[0]["environment_state"]  # a corner layout: y < 0.15 m, yaw < 0
+        assert laid_out[1] < 0.15 and laid_out[3] < 0
+        repose(env, yaw=np.radians(12), mirror_y=True)
         moved = env.reset(seed=100001)[0]["environment_state"]
-        np.testing.assert_allclose(moved[1], laid_out[1] + 0.015, atol=1e-9)
-        np.testing.assert_allclose(moved[3], np.radians(12), atol=1e-6)
+        np.testing.assert_allclose(moved[[1, 3]], [0.3 - laid_out[1], np.radians(12)], atol=1e-6)
         np.testing.assert_array_equal(np.delete(moved, [1, 3]), np.delete(laid_out, [1, 3]))
-        repose(env, dy=0.015)  # the yaw of the last variant is gone and the shift is not added twice
+        repose(env, mirror_yaw=True)  # the last variant's y and yaw are gone, not applied twice
         again = env.reset(seed=100001)[0]["environment_state"]
-        np.testing.assert_allclose(again[[1, 3]], [laid_out[1] + 0.015, laid_out[3]], atol=1e-6)
+        np.testing.assert_allclose(again[[1, 3]], [laid_out[1], -laid_out[3]], atol=1e-6)
     finally:
         env.close()
