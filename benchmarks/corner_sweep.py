@@ -29,6 +29,7 @@ register_third_party_plugins()
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import RING_ROW_Y  # noqa: E402
 from pick_coverage import in_corner  # noqa: E402
+from report import mcnemar_p  # noqa: E402
 from ring_arrangements import EVAL_SEED, HERE, TASK, layout  # noqa: E402
 from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 
@@ -111,6 +112,22 @@ def write(name: str, layouts: dict, results: dict) -> None:
     ]
     for label in labels:
         cells = [f"{sum(results[c][label][g])} / {len(results[c][label][g])}" for c in results for g in groups]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "All 50 layouts: rings picked, and the episodes picked only re-posed / only as laid out (exact McNemar p).",
+        "",
+        "| red ring | " + " | ".join(results) + " |",
+        "|---" * (1 + len(results)) + "|",
+    ]
+    for label in labels:
+        cells = []
+        for c in results:
+            posed, laid = (sum((results[c][v][g] for g in groups), []) for v in (label, labels[0]))
+            only = [sum(a and not b for a, b in zip(x, y, strict=True)) for x, y in ((posed, laid), (laid, posed))]
+            cells.append(
+                f"{sum(posed)}" + ("" if label == labels[0] else f" ({only[0]} / {only[1]}, {mcnemar_p(*only):.2g})")
+            )
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
     fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.6), sharey=True)
