@@ -438,6 +438,7 @@ PROFILES = {
     # `cpu-4k-ring-relative` at dropout 0.2 for both policies. Dropout 0 cost both policies on RingInsertion at
     # 12000 steps (`cpu-ring-nodropout`) and at `make demo`'s 3000 (`cpu-demo-relative-all`), where it lifted
     # StackCubes: does the ring want more than ACT's 0.1? Training seed 1 (QIL 40%, ACT 28% at 0.1).
+    # Measured: QIL 12%, ACT 16%: worse for both (benchmarks/README, "One configuration for the whole suite").
     "cpu-4k-ring-dropout02": _with_shared_arg(
         _RING_4K_RELATIVE,
         "--policy.dropout=0.1",
@@ -475,12 +476,14 @@ PROFILES = {
         _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True
     ),
     # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 96, 94%) on the other two tasks,
-    # StackCubes pooled from it: the configuration a user copies, measured on the whole suite.
+    # StackCubes pooled from it: the configuration a user copies, measured on the whole suite. Training seed 2.
+    # Measured: BoxLid 100% for both; RingInsertion QIL 14%, ACT 18% (`cpu-4k-ring-relative` seed 2: 32, 26%).
     "cpu-demo-relative-all": _with_shared_arg(
         _DEMO,
         *_NO_DROPOUT,
         name="cpu-demo-relative-all",
         tasks=TASKS[1:],
+        train_seeds=(2,),
         qil_args=_QIL,
         object_offsets=True,
         seeds_from=("cpu-demo-relative",),
