@@ -26,6 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
+from lerobot_env_panda.scene import GRIP_SITE  # noqa: E402
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import RING_ROW_Y  # noqa: E402
 from pick_coverage import in_corner  # noqa: E402
@@ -36,6 +37,7 @@ from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 EPISODES = 50
 YAWS = (-12, 0, 12)  # deg, inside the 12-gon's [-15, 15) symmetric range
 PICK_STEPS = 100
+CLOSED = 0.5  # a gripper command below this closes the fingers (as in grasp_points.py)
 
 
 def variants() -> dict[str, dict]:
@@ -65,14 +67,23 @@ def repose(env: gym.Env, yaw: float | None = None, mirror_yaw: bool = False, mir
     task.randomize = reposed
 
 
-def picked(policy, pre, post, env, seed: int, change: dict) -> bool:
+def attempt(policy, pre, post, env, seed: int, change: dict) -> dict:
+    """Whether the ring was picked, and where and how the hand first closed: the grip site's horizontal
+    distance from the ring's centre (mm) and its yaw less the ring's, modulo the 12-gon's 30 deg (deg;
+    the expert closes at 0 and 0)."""
     repose(env, **change)
-    for i, (_, info, _, _) in enumerate(steps(policy, pre, post, env, seed)):
-        if info["subtasks"]["ring_picked"]:
-            return True
-        if i + 1 >= PICK_STEPS:
-            return False
-    return False
+    close = {}
+    for i, (action, info, state, _) in enumerate(steps(policy, pre, post, env, seed)):
+        if not close and action[-1] < CLOSED:
+            grip = env.unwrapped.data.site(GRIP_SITE).xmat.reshape(3, 3)
+            turn = np.arctan2(grip[1, 0], grip[0, 0]) - np.arctan2(state["ring_rot"][1, 0], state["ring_rot"][0, 0])
+            close = {
+                "offset_mm": round(float(np.linalg.norm(state["grip_pos"][:2] - state["ring_pos"][:2])) * 1000, 1),
+                "yaw_error_deg": round(float(np.degrees((turn + np.pi / 12) % (np.pi / 6) - np.pi / 12)), 1),
+            }
+        if info["subtasks"]["ring_picked"] or i + 1 >= PICK_STEPS:
+            return {"picked": bool(info["subtasks"]["ring_picked"]), **close}
+    return {"picked": False, **close}
 
 
 def layout_groups() -> dict[str, list[int]]:
@@ -87,18 +98,25 @@ def layout_groups() -> dict[str, list[int]]:
     }
 
 
-def sweep(checkpoint: str, layouts: dict[str, list[int]]) -> dict[str, dict[str, list[bool]]]:
+def sweep(checkpoint: str, layouts: dict[str, list[int]]) -> dict[str, dict[str, list[dict]]]:
     out = {}
     for label, change in variants().items():
-        episode = lambda policy, pre, post, env, seed, change=change: picked(policy, pre, post, env, seed, change)  # noqa: E731
+        episode = lambda policy, pre, post, env, seed, change=change: attempt(policy, pre, post, env, seed, change)  # noqa: E731
         out[label] = roll_out_sets(checkpoint, TASK, episode, layouts, ensembled_overrides(checkpoint))
     return out
 
 
 def write(name: str, layouts: dict, results: dict) -> None:
     stem = HERE / "results" / f"corner_sweep_{name}"
-    stem.with_suffix(".json").write_text(json.dumps({"layouts": layouts, "picked": results}, indent=1) + "\n")
+    stem.with_suffix(".json").write_text(json.dumps({"layouts": layouts, "attempts": results}, indent=1) + "\n")
     groups, labels = list(layouts), list(variants())
+    attempts, results = (
+        results,
+        {
+            c: {v: {g: [e["picked"] for e in es] for g, es in by.items()} for v, by in r.items()}
+            for c, r in results.items()
+        },
+    )
     lines = [
         f"### Rings picked with the red ring re-posed: `corner_sweep.py --name {name}`",
         "",
@@ -128,6 +146,32 @@ def write(name: str, layouts: dict, results: dict) -> None:
             cells.append(
                 f"{sum(posed)}" + ("" if label == labels[0] else f" ({only[0]} / {only[1]}, {mcnemar_p(*only):.2g})")
             )
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Where the hand first closed (all 50 layouts, medians): mm from the ring's centre and |yaw error| in deg"
+        " to the nearest pair of faces, in the episodes picked / not picked (the expert: 0 and 0).",
+        "",
+        "| red ring | "
+        + " | ".join(f"{c}: mm, picked / not" for c in results)
+        + " | "
+        + " | ".join(f"{c}: deg, picked / not" for c in results)
+        + " |",
+        "|---" * (1 + 2 * len(results)) + "|",
+    ]
+    for label in labels:
+        cells = []
+        for key in ("offset_mm", "yaw_error_deg"):
+            for c in attempts:
+                es = [e for g in groups for e in attempts[c][label][g] if key in e]
+                cells.append(
+                    " / ".join(
+                        f"{np.median([abs(e[key]) for e in es if e['picked'] is ok]):.1f}"
+                        if any(e["picked"] is ok for e in es)
+                        else "-"
+                        for ok in (True, False)
+                    )
+                )
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
     fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.6), sharey=True)
