@@ -26,6 +26,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
+from grasp_points import CLOSED  # noqa: E402
+from lerobot_env_panda.experts.base import nearest_yaw  # noqa: E402
 from lerobot_env_panda.scene import GRIP_SITE  # noqa: E402
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import RING_ROW_Y  # noqa: E402
@@ -37,7 +39,6 @@ from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 EPISODES = 50
 YAWS = (-12, 0, 12)  # deg, inside the 12-gon's [-15, 15) symmetric range
 PICK_STEPS = 100
-CLOSED = 0.5  # a gripper command below this closes the fingers (as in grasp_points.py)
 
 
 def variants() -> dict[str, dict]:
@@ -79,7 +80,7 @@ def attempt(policy, pre, post, env, seed: int, change: dict) -> dict:
             turn = np.arctan2(grip[1, 0], grip[0, 0]) - np.arctan2(state["ring_rot"][1, 0], state["ring_rot"][0, 0])
             close = {
                 "offset_mm": round(float(np.linalg.norm(state["grip_pos"][:2] - state["ring_pos"][:2])) * 1000, 1),
-                "yaw_error_deg": round(float(np.degrees((turn + np.pi / 12) % (np.pi / 6) - np.pi / 12)), 1),
+                "yaw_error_deg": round(float(np.degrees(nearest_yaw(turn, 0.0, np.pi / 6))), 1),
             }
         if info["subtasks"]["ring_picked"] or i + 1 >= PICK_STEPS:
             return {"picked": bool(info["subtasks"]["ring_picked"]), **close}
@@ -99,24 +100,29 @@ def layout_groups() -> dict[str, list[int]]:
 
 
 def sweep(checkpoint: str, layouts: dict[str, list[int]]) -> dict[str, dict[str, list[dict]]]:
-    out = {}
-    for label, change in variants().items():
-        episode = lambda policy, pre, post, env, seed, change=change: attempt(policy, pre, post, env, seed, change)  # noqa: E731
-        out[label] = roll_out_sets(checkpoint, TASK, episode, layouts, ensembled_overrides(checkpoint))
-    return out
-
-
-def write(name: str, layouts: dict, results: dict) -> None:
-    stem = HERE / "results" / f"corner_sweep_{name}"
-    stem.with_suffix(".json").write_text(json.dumps({"layouts": layouts, "attempts": results}, indent=1) + "\n")
-    groups, labels = list(layouts), list(variants())
-    attempts, results = (
-        results,
-        {
-            c: {v: {g: [e["picked"] for e in es] for g, es in by.items()} for v, by in r.items()}
-            for c, r in results.items()
-        },
+    """Per variant and layout group, `attempt`'s result per seed; the checkpoint is loaded once."""
+    sets = {
+        f"{v}, {g}": [(s, change) for s in seeds] for v, change in variants().items() for g, seeds in layouts.items()
+    }
+    done = roll_out_sets(
+        checkpoint,
+        TASK,
+        lambda policy, pre, post, env, item: attempt(policy, pre, post, env, *item),
+        sets,
+        ensembled_overrides(checkpoint),
     )
+    return {v: {g: done[f"{v}, {g}"] for g in layouts} for v in variants()}
+
+
+def write(name: str, layouts: dict, attempts: dict) -> None:
+    """`attempts`: per checkpoint label, `sweep`'s result."""
+    stem = HERE / "results" / f"corner_sweep_{name}"
+    stem.with_suffix(".json").write_text(json.dumps({"layouts": layouts, "attempts": attempts}, indent=1) + "\n")
+    groups, labels = list(layouts), list(variants())
+    picked = {  # per checkpoint, variant and group: whether each ring was picked
+        c: {v: {g: [e["picked"] for e in es] for g, es in by.items()} for v, by in r.items()}
+        for c, r in attempts.items()
+    }
     lines = [
         f"### Rings picked with the red ring re-posed: `corner_sweep.py --name {name}`",
         "",
@@ -125,23 +131,23 @@ def write(name: str, layouts: dict, results: dict) -> None:
         + f" (the corner's: {', '.join(map(str, layouts['corner']))})"
         + f". Ensembled, QIL `prior`; an episode stops at the pick or after {PICK_STEPS} steps.",
         "",
-        "| red ring | " + " | ".join(f"{ckpt}, {g}" for ckpt in results for g in groups) + " |",
-        "|---" * (1 + len(results) * len(groups)) + "|",
+        "| red ring | " + " | ".join(f"{ckpt}, {g}" for ckpt in picked for g in groups) + " |",
+        "|---" * (1 + len(picked) * len(groups)) + "|",
     ]
     for label in labels:
-        cells = [f"{sum(results[c][label][g])} / {len(results[c][label][g])}" for c in results for g in groups]
+        cells = [f"{sum(picked[c][label][g])} / {len(picked[c][label][g])}" for c in picked for g in groups]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "All 50 layouts: rings picked, and the episodes picked only re-posed / only as laid out (exact McNemar p).",
         "",
-        "| red ring | " + " | ".join(results) + " |",
-        "|---" * (1 + len(results)) + "|",
+        "| red ring | " + " | ".join(picked) + " |",
+        "|---" * (1 + len(picked)) + "|",
     ]
     for label in labels:
         cells = []
-        for c in results:
-            posed, laid = (sum((results[c][v][g] for g in groups), []) for v in (label, labels[0]))
+        for c in picked:
+            posed, laid = (sum((picked[c][v][g] for g in groups), []) for v in (label, labels[0]))
             only = [sum(a and not b for a, b in zip(x, y, strict=True)) for x, y in ((posed, laid), (laid, posed))]
             cells.append(
                 f"{sum(posed)}" + ("" if label == labels[0] else f" ({only[0]} / {only[1]}, {mcnemar_p(*only):.2g})")
@@ -153,11 +159,11 @@ def write(name: str, layouts: dict, results: dict) -> None:
         " to the nearest pair of faces, in the episodes picked / not picked (the expert: 0 and 0).",
         "",
         "| red ring | "
-        + " | ".join(f"{c}: mm, picked / not" for c in results)
+        + " | ".join(f"{c}: mm, picked / not" for c in picked)
         + " | "
-        + " | ".join(f"{c}: deg, picked / not" for c in results)
+        + " | ".join(f"{c}: deg, picked / not" for c in picked)
         + " |",
-        "|---" * (1 + 2 * len(results)) + "|",
+        "|---" * (1 + 2 * len(picked)) + "|",
     ]
     for label in labels:
         cells = []
@@ -176,7 +182,7 @@ def write(name: str, layouts: dict, results: dict) -> None:
     stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
     fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.6), sharey=True)
     for ax, g in zip(np.atleast_1d(axes), groups, strict=True):
-        for ckpt, by_variant in results.items():
+        for ckpt, by_variant in picked.items():
             ax.plot(labels, [np.mean(by_variant[label][g]) for label in labels], "o-", label=ckpt)
         ax.set_title(f"{g} ({len(layouts[g])} layouts)")
         ax.tick_params(axis="x", rotation=35)
@@ -193,11 +199,11 @@ def main() -> None:
     parser.add_argument("--checkpoint", nargs="+", required=True, metavar="LABEL=PATH")
     args = parser.parse_args()
     layouts = layout_groups()
-    results = {}
+    attempts = {}
     for spec in args.checkpoint:
         label, path = spec.split("=", 1)
-        results[label] = sweep(path, layouts)
-    write(args.name, layouts, results)
+        attempts[label] = sweep(path, layouts)
+    write(args.name, layouts, attempts)
 
 
 if __name__ == "__main__":
