@@ -198,11 +198,11 @@ def main() -> None:
     parser.add_argument("--name", required=True)
     parser.add_argument("--checkpoint", nargs="+", required=True, metavar="LABEL=PATH")
     args = parser.parse_args()
+    bad = [spec for spec in args.checkpoint if "=" not in spec]
+    if bad:
+        parser.error(f"--checkpoint {bad[0]!r}: expected LABEL=PATH, e.g. qil=runs/.../pretrained_model")
     layouts = layout_groups()
-    attempts = {}
-    for spec in args.checkpoint:
-        label, path = spec.split("=", 1)
-        attempts[label] = sweep(path, layouts)
+    attempts = {label: sweep(path, layouts) for label, path in (spec.split("=", 1) for spec in args.checkpoint)}
     write(args.name, layouts, attempts)
 
 
