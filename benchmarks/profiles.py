@@ -38,6 +38,9 @@ class Profile:
     # makes a second one)
     recovery_from: tuple[str, int] | None = None
     recovery_args: tuple[str, ...] = ()  # extra recovery_demos.py arguments (handovers, new layouts)
+    # train on the demos plus this many copies of each with RingInsertion's distractors redrawn
+    # (distractor_copies.py): the expert's actions, which never read them, over other layouts of them
+    distractor_copies: int = 0
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -49,6 +52,10 @@ class Profile:
     def __post_init__(self) -> None:
         if self.demo_seeds and (len(self.demo_seeds) != self.n_demos or self.demo_seed):
             raise ValueError(f"profile {self.name!r}: `demo_seeds` must list `n_demos` seeds and leave `demo_seed` 0")
+        if self.distractor_copies and (self.recovery_from or self.sort_distractors or self.obs_type != "state"):
+            raise ValueError(
+                f"profile {self.name!r}: `distractor_copies` copies state demos listed by colour, without recoveries"
+            )
 
     @property
     def demo_layouts(self) -> tuple[int, ...]:
@@ -368,6 +375,12 @@ PROFILES = {
         name="cpu-4k-ring-grip-pose",
         train_seeds=(1, 2),
         action_type="grip_pose",
+    ),
+    # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each with the green and blue rings and
+    # stands redrawn (150 episodes; the red ring's and stand's 30 layouts unchanged): both policies read the
+    # distractors as much as the red ring and miss picks the expert makes regardless of them.
+    "cpu-4k-ring-copies": replace(
+        _RING_4K_RELATIVE, name="cpu-4k-ring-copies", train_seeds=(1, 2), distractor_copies=4
     ),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts

@@ -52,7 +52,16 @@ def record_demos(profile: Profile, task: str) -> Path:
 
 def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
-    (on top of the source profile's own training data, so recovery profiles chain DAgger iterations)."""
+    (on top of the source profile's own training data, so recovery profiles chain DAgger iterations), or
+    copies of the demos with the distractors redrawn."""
+    if profile.distractor_copies:
+        from distractor_copies import write_copies
+
+        demos = record_demos(profile, task)
+        out = demos.with_name(f"{demos.name}_copies{profile.distractor_copies}")
+        if not out.exists():
+            write_copies(demos, out, profile.distractor_copies)
+        return out
     if profile.recovery_from is None:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]

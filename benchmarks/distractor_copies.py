@@ -1,0 +1,110 @@
+"""RingInsertion demos plus copies of each with the distractors redrawn: the expert's labels, other layouts.
+
+Both policies read the green and blue rings and stands as much as the red ones (`input_sensitivity.py`),
+and a ring turned in a layout the 30 demos show rarely is missed ("Where the pick fails" in
+benchmarks/README.md), while the scripted expert never reads the distractors: its actions are a function
+of the red ring, the red stand and the arm alone (`tests/benchmarks/test_distractor_copies.py` checks
+that on a rolled-out layout). So an episode with the distractors laid out elsewhere is as true a demo as
+the recorded one, and it tells the network that they do not matter. Each copy keeps every frame's joint
+state, action and red-object entries and redraws the green and blue rings (and stands) the way the task
+lays them out (`RingInsertion.randomize`): the two slots of their row the red one leaves free, in random
+order, each jittered by up to `JITTER` in x and y; a distractor's own motion over the episode (a nudge
+by the arm) is kept as an offset from its new place.
+
+    python benchmarks/distractor_copies.py --demos <30-demo root> --out <root> --copies 4
+"""
+
+import argparse
+import shutil
+from pathlib import Path
+
+import datasets
+import numpy as np
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.import_utils import register_third_party_plugins
+from tqdm import tqdm
+
+register_third_party_plugins()
+from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
+from lerobot_env_panda.record import ROBOT_TYPE  # noqa: E402
+from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SLOTS_X, STAND_ROW_Y  # noqa: E402
+from lerobot_env_panda.tasks.ring_insertion import RingInsertion  # noqa: E402
+
+ENV_STATE = "observation.environment_state"
+# (red object's x column, the row's y, the two distractors' (x, y) columns) for the rings, then the stands
+ROWS = tuple(
+    (names.index(red), row_y, [names.index(f"{colour}_{kind}_pos_x") for colour in ("green", "blue")])
+    for names in [list(RingInsertion.env_state_names)]
+    for red, row_y, kind in (("red_ring_pos_x", RING_ROW_Y, "ring"), ("red_stand_pos_x", STAND_ROW_Y, "stand"))
+)
+
+
+def redraw(env_state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """`env_state` (frames, dims) of one episode with the distractors moved to a new layout of their rows."""
+    out = env_state.copy()
+    for red_x, row_y, columns in ROWS:
+        red_slot = int(np.argmin(np.abs(np.asarray(RING_SLOTS_X) - env_state[0, red_x])))
+        free = rng.permutation([s for s in range(len(RING_SLOTS_X)) if s != red_slot])
+        for slot, x in zip(free, columns, strict=True):
+            place = np.array([RING_SLOTS_X[slot], row_y]) + rng.uniform(-JITTER, JITTER, size=2)
+            out[:, x : x + 2] = place + (env_state[:, x : x + 2] - env_state[0, x : x + 2])
+    return out
+
+
+def check_layout(names: list[str]) -> None:
+    """The demos must list RingInsertion's environment_state by colour (the recorder's default)."""
+    expected = list(RingInsertion.env_state_names)
+    if names[: len(expected)] != expected:
+        raise SystemExit(
+            f"{ENV_STATE} is {names[: len(expected)]}, not RingInsertion's by-colour layout {expected}: "
+            "only demos recorded without --sort-distractors can be copied"
+        )
+
+
+def write_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dict:
+    """Write the demos and `copies` redrawn copies of each (all of the first, then all of the next, ...) to
+    `out`, through a `.partial` directory renamed into place when complete."""
+    if copies < 1:
+        raise SystemExit(f"--copies must be at least 1, not {copies}")
+    source = LeRobotDataset("local/demos", root=demos)
+    check_layout(source.meta.features[ENV_STATE]["names"])
+    keys = [k for k, ft in source.meta.features.items() if ft["dtype"] == "float32" and k not in ("timestamp",)]
+    columns = source.hf_dataset.with_format("numpy")
+    episode_index = np.asarray(columns["episode_index"])
+    episodes = [{k: np.asarray(columns[k])[episode_index == e] for k in keys} for e in np.unique(episode_index)]
+    if len(source.meta.tasks) != 1:
+        raise SystemExit(f"{demos} holds {len(source.meta.tasks)} tasks: RingInsertion demos have one")
+    task = source.meta.tasks.index[0]
+    work = out.with_name(out.name + ".partial")
+    shutil.rmtree(work, ignore_errors=True)
+    features = {k: source.meta.features[k] for k in keys}
+    ds = LeRobotDataset.create(
+        f"local/{out.name}", fps=CONTROL_HZ, features=features, root=work, robot_type=ROBOT_TYPE, use_videos=False
+    )
+    rng = np.random.default_rng(seed)
+    datasets.disable_progress_bars()  # one bar per saved episode otherwise
+    for copy in tqdm(range(copies + 1), desc="demos, then copies", unit="set"):
+        for episode in episodes:
+            env_state = episode[ENV_STATE] if copy == 0 else redraw(episode[ENV_STATE], rng)
+            for i in range(len(env_state)):
+                ds.add_frame({**{k: episode[k][i] for k in keys}, ENV_STATE: env_state[i], "task": task})
+            ds.save_episode()
+    ds.finalize()
+    work.rename(out)
+    return {"episodes": len(episodes) * (copies + 1), "frames": sum(len(e[ENV_STATE]) for e in episodes) * (copies + 1)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--demos", type=Path, required=True, help="root of a RingInsertion state dataset")
+    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
+    parser.add_argument("--copies", type=int, default=4, help="redrawn copies of each demo, beside the demo itself")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the redrawn layouts")
+    args = parser.parse_args()
+    if args.out.exists():
+        raise SystemExit(f"{args.out} exists: not overwritten")
+    print(write_copies(args.demos, args.out, args.copies, args.seed))
+
+
+if __name__ == "__main__":
+    main()
