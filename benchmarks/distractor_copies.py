@@ -27,8 +27,13 @@ from tqdm import tqdm
 register_third_party_plugins()
 from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
 from lerobot_env_panda.record import ROBOT_TYPE  # noqa: E402
-from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SLOTS_X, STAND_ROW_Y  # noqa: E402
-from lerobot_env_panda.tasks.ring_insertion import RingInsertion  # noqa: E402
+from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
+    JITTER,
+    RING_ROW_Y,
+    RING_SLOTS_X,
+    STAND_ROW_Y,
+    RingInsertion,
+)
 
 ENV_STATE = "observation.environment_state"
 # (red object's x column, the row's y, the two distractors' (x, y) columns) for the rings, then the stands
