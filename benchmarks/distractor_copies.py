@@ -36,18 +36,18 @@ from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
 )
 
 ENV_STATE = "observation.environment_state"
-# (red object's x column, the row's y, the two distractors' (x, y) columns) for the rings, then the stands
-ROWS = tuple(
-    (names.index(red), row_y, [names.index(f"{colour}_{kind}_pos_x") for colour in ("green", "blue")])
+# row -> (red object's x column, the row's y, the two distractors' (x, y) columns)
+ROWS = {
+    kind: (names.index(red), row_y, [names.index(f"{colour}_{kind}_pos_x") for colour in ("green", "blue")])
     for names in [list(RingInsertion.env_state_names)]
     for red, row_y, kind in (("red_ring_pos_x", RING_ROW_Y, "ring"), ("red_stand_pos_x", STAND_ROW_Y, "stand"))
-)
+}
 
 
-def redraw(env_state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """`env_state` (frames, dims) of one episode with the distractors moved to a new layout of their rows."""
+def redraw(env_state: np.ndarray, rng: np.random.Generator, rows: tuple[str, ...] = tuple(ROWS)) -> np.ndarray:
+    """`env_state` (frames, dims) of one episode with the distractors of `rows` moved to a new layout of their row."""
     out = env_state.copy()
-    for red_x, row_y, columns in ROWS:
+    for red_x, row_y, columns in (ROWS[row] for row in rows):
         red_slot = int(np.argmin(np.abs(np.asarray(RING_SLOTS_X) - env_state[0, red_x])))
         free = rng.permutation([s for s in range(len(RING_SLOTS_X)) if s != red_slot])
         for slot, x in zip(free, columns, strict=True):
@@ -66,11 +66,13 @@ def check_layout(names: list[str]) -> None:
         )
 
 
-def write_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dict:
-    """Write the demos and `copies` redrawn copies of each (all of the first, then all of the next, ...) to
-    `out`, through a `.partial` directory renamed into place when complete."""
+def write_copies(demos: Path, out: Path, copies: int, seed: int = 0, rows: tuple[str, ...] = tuple(ROWS)) -> dict:
+    """Write the demos and `copies` copies of each with the distractors of `rows` redrawn (all of the first
+    copy, then all of the next, ...) to `out`, through a `.partial` directory renamed into place when complete."""
     if copies < 1:
         raise SystemExit(f"--copies must be at least 1, not {copies}")
+    if not rows or set(rows) - set(ROWS):
+        raise SystemExit(f"--rows must name some of {list(ROWS)}, not {list(rows)}")
     source = LeRobotDataset("local/demos", root=demos)
     check_layout(source.meta.features[ENV_STATE]["names"])
     keys = [k for k, ft in source.meta.features.items() if ft["dtype"] == "float32" and k not in ("timestamp",)]
@@ -90,7 +92,7 @@ def write_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dict:
     datasets.disable_progress_bars()  # one bar per saved episode otherwise
     for copy in tqdm(range(copies + 1), desc="demos, then copies", unit="set"):
         for episode in episodes:
-            env_state = episode[ENV_STATE] if copy == 0 else redraw(episode[ENV_STATE], rng)
+            env_state = episode[ENV_STATE] if copy == 0 else redraw(episode[ENV_STATE], rng, rows)
             for i in range(len(env_state)):
                 ds.add_frame({**{k: episode[k][i] for k in keys}, ENV_STATE: env_state[i], "task": task})
             ds.save_episode()
@@ -105,10 +107,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
     parser.add_argument("--copies", type=int, default=4, help="redrawn copies of each demo, beside the demo itself")
     parser.add_argument("--seed", type=int, default=0, help="seed of the redrawn layouts")
+    parser.add_argument("--rows", nargs="+", default=list(ROWS), help=f"the rows redrawn, of {list(ROWS)}")
     args = parser.parse_args()
     if args.out.exists():
         raise SystemExit(f"{args.out} exists: not overwritten")
-    print(write_copies(args.demos, args.out, args.copies, args.seed))
+    print(write_copies(args.demos, args.out, args.copies, args.seed, tuple(args.rows)))
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ class Profile:
     # train on the demos plus this many copies of each with RingInsertion's distractors redrawn
     # (distractor_copies.py): the expert's actions, which never read them, over other layouts of them
     distractor_copies: int = 0
+    redrawn_rows: tuple[str, ...] = ("ring", "stand")  # the rows whose distractors those copies redraw
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -383,6 +384,15 @@ PROFILES = {
     # (40, 32), ACT 28% on seed 1 (28; seed 2 not run) (benchmarks/README).
     "cpu-4k-ring-copies": replace(
         _RING_4K_RELATIVE, name="cpu-4k-ring-copies", train_seeds=(1, 2), distractor_copies=4
+    ),
+    # The same with only the rings redrawn, the stands as recorded: were the stands' copies what cost QIL's
+    # insertion, while the rings' gave the pick?
+    "cpu-4k-ring-ring-copies": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-ring-copies",
+        train_seeds=(1, 2),
+        distractor_copies=4,
+        redrawn_rows=("ring",),
     ),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts

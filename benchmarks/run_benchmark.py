@@ -60,7 +60,7 @@ def training_data(profile: Profile, task: str) -> Path:
         demos = record_demos(profile, task)
         out = demos.with_name(f"{demos.name}_copies{profile.distractor_copies}")
         if not out.exists():
-            write_copies(demos, out, profile.distractor_copies)
+            write_copies(demos, out, profile.distractor_copies, rows=profile.redrawn_rows)
         return out
     if profile.recovery_from is None:
         return record_demos(profile, task)

@@ -65,6 +65,9 @@ def test_a_redrawn_layout_puts_the_distractors_in_the_free_slots_of_their_rows()
             seen.add((columns, tuple(slots)))
         np.testing.assert_allclose(out[3:, 6] - out[0, 6], 0.002)  # the nudge rides along
     assert len(seen) == 4  # both orders in both rows
+    rings_only = redraw(state, rng, rows=("ring",))
+    np.testing.assert_array_equal(rings_only[:, 10:], state[:, 10:])  # the stands as recorded
+    assert not np.array_equal(rings_only[:, 6:10], state[:, 6:10])
 
 
 def test_copies_keep_the_demos_labels_and_redraw_only_the_distractors(tmp_path):
