@@ -380,8 +380,8 @@ PROFILES = {
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each with the green and blue rings and
     # stands redrawn (150 episodes; the red ring's and stand's 30 layouts unchanged): both policies read the
     # distractors as much as the red ring and miss picks the expert makes regardless of them.
-    # Measured: ring picked 94% by both on seed 1 (76% without), QIL 84% on seed 2 (82); inserted QIL 26, 18%
-    # (40, 32), ACT 28% on seed 1 (28; seed 2 not run) (benchmarks/README).
+    # Measured (seeds 1, 2): ring picked QIL 94, 84% (76, 82 without), ACT 94, 68% (76, 76); inserted QIL 26,
+    # 18% (40, 32), ACT 28, 14% (28, 26) (benchmarks/README).
     "cpu-4k-ring-copies": replace(
         _RING_4K_RELATIVE, name="cpu-4k-ring-copies", train_seeds=(1, 2), distractor_copies=4
     ),
