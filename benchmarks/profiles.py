@@ -387,7 +387,8 @@ PROFILES = {
     ),
     # The same with only the rings redrawn, the stands as recorded: were the stands' copies what cost QIL's
     # insertion, while the rings' gave the pick?
-    # Measured (QIL seeds 1, 2): ring picked 96, 90% (76, 82 without copies), inserted 38, 16% (40, 32; both rows: 26, 18).
+    # Measured (QIL seeds 1, 2): ring picked 96, 90% (76, 82 without copies), inserted 38, 16% (40, 32;
+    # both rows redrawn: 26, 18).
     "cpu-4k-ring-ring-copies": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-ring-copies",
