@@ -75,13 +75,14 @@ def write_copies(demos: Path, out: Path, copies: int, seed: int = 0, rows: tuple
         raise SystemExit(f"--rows must name some of {list(ROWS)}, not {list(rows)}")
     source = LeRobotDataset("local/demos", root=demos)
     check_layout(source.meta.features[ENV_STATE]["names"])
-    keys = [k for k, ft in source.meta.features.items() if ft["dtype"] == "float32" and k not in ("timestamp",)]
-    columns = source.hf_dataset.with_format("numpy")
-    episode_index = np.asarray(columns["episode_index"])
-    episodes = [{k: np.asarray(columns[k])[episode_index == e] for k in keys} for e in np.unique(episode_index)]
     if len(source.meta.tasks) != 1:
         raise SystemExit(f"{demos} holds {len(source.meta.tasks)} tasks: RingInsertion demos have one")
     task = source.meta.tasks.index[0]
+    keys = [k for k, ft in source.meta.features.items() if ft["dtype"] == "float32" and k != "timestamp"]
+    table = source.hf_dataset.with_format("numpy")
+    columns = {k: np.asarray(table[k]) for k in keys}  # each column read once, not once per episode
+    episode_index = np.asarray(table["episode_index"])
+    episodes = [{k: column[episode_index == e] for k, column in columns.items()} for e in np.unique(episode_index)]
     work = out.with_name(out.name + ".partial")
     shutil.rmtree(work, ignore_errors=True)
     features = {k: source.meta.features[k] for k in keys}
