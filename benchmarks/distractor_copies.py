@@ -15,25 +15,18 @@ by the arm) is kept as an offset from its new place.
 """
 
 import argparse
-import shutil
 from pathlib import Path
 
-import datasets
 import numpy as np
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot.utils.import_utils import register_third_party_plugins
-from tqdm import tqdm
-
-register_third_party_plugins()
-from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
-from lerobot_env_panda.record import ROBOT_TYPE  # noqa: E402
-from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
+from demo_copies import read_episodes, write_episodes
+from lerobot_env_panda.tasks.ring_insertion import (
     JITTER,
     RING_ROW_Y,
     RING_SLOTS_X,
     STAND_ROW_Y,
     RingInsertion,
 )
+from tqdm import tqdm
 
 ENV_STATE = "observation.environment_state"
 # row -> (red object's x column, the row's y, the two distractors' (x, y) columns)
@@ -73,32 +66,20 @@ def write_copies(demos: Path, out: Path, copies: int, seed: int = 0, rows: tuple
         raise SystemExit(f"--copies must be at least 1, not {copies}")
     if not rows or set(rows) - set(ROWS):
         raise SystemExit(f"--rows must name some of {list(ROWS)}, not {list(rows)}")
-    source = LeRobotDataset("local/demos", root=demos)
+    source, keys, episodes = read_episodes(demos)
     check_layout(source.meta.features[ENV_STATE]["names"])
-    if len(source.meta.tasks) != 1:
-        raise SystemExit(f"{demos} holds {len(source.meta.tasks)} tasks: RingInsertion demos have one")
-    task = source.meta.tasks.index[0]
-    keys = [k for k, ft in source.meta.features.items() if ft["dtype"] == "float32" and k != "timestamp"]
-    table = source.hf_dataset.with_format("numpy")
-    columns = {k: np.asarray(table[k]) for k in keys}  # each column read once, not once per episode
-    episode_index = np.asarray(table["episode_index"])
-    episodes = [{k: column[episode_index == e] for k, column in columns.items()} for e in np.unique(episode_index)]
-    work = out.with_name(out.name + ".partial")
-    shutil.rmtree(work, ignore_errors=True)
-    features = {k: source.meta.features[k] for k in keys}
-    ds = LeRobotDataset.create(
-        f"local/{out.name}", fps=CONTROL_HZ, features=features, root=work, robot_type=ROBOT_TYPE, use_videos=False
-    )
     rng = np.random.default_rng(seed)
-    datasets.disable_progress_bars()  # one bar per saved episode otherwise
-    for copy in tqdm(range(copies + 1), desc="demos, then copies", unit="set"):
-        for episode in episodes:
-            env_state = episode[ENV_STATE] if copy == 0 else redraw(episode[ENV_STATE], rng, rows)
-            for i in range(len(env_state)):
-                ds.add_frame({**{k: episode[k][i] for k in keys}, ENV_STATE: env_state[i], "task": task})
-            ds.save_episode()
-    ds.finalize()
-    work.rename(out)
+    sets = tqdm(range(copies + 1), desc="demos, then copies", unit="set")
+    write_episodes(
+        out,
+        source,
+        keys,
+        (
+            episode if copy == 0 else {**episode, ENV_STATE: redraw(episode[ENV_STATE], rng, rows)}
+            for copy in sets
+            for episode in episodes
+        ),
+    )
     return {"episodes": len(episodes) * (copies + 1), "frames": sum(len(e[ENV_STATE]) for e in episodes) * (copies + 1)}
 
 

@@ -55,17 +55,22 @@ def heldout_demos(task: str, episodes: int, seed: int) -> Path:
     return root if root.exists() else record_expert_demos(root, task, episodes, seed, "state")
 
 
-def placing(task: str, ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
-    """(N,) bool: the carried object is lifted (2 cm above its lowest) and within NEAR_M of the target's axis."""
+def placing_mask(task: str, names: list[str], env_state: np.ndarray) -> np.ndarray:
+    """(N,) bool over (N, dims) `environment_state` rows listed by `names`: the carried object is lifted
+    (LIFTED_M above its lowest in these rows) and within NEAR_M of the target's axis."""
     if task not in PLACING:
-        return np.zeros(len(frames), bool)
+        return np.zeros(len(env_state), bool)
     carried, target = PLACING[task]
-    names = list(ds.features[OBS_ENV_STATE]["names"])
-    state = torch.stack([f[OBS_ENV_STATE] for f in frames]).numpy()
     xy = [names.index(f"{carried}_pos_{a}") for a in "xy"], [names.index(f"{target}_pos_{a}") for a in "xy"]
-    height = state[:, names.index(f"{carried}_pos_z")]
-    near = np.linalg.norm(state[:, xy[0]] - state[:, xy[1]], axis=1) < NEAR_M
+    height = env_state[:, names.index(f"{carried}_pos_z")]
+    near = np.linalg.norm(env_state[:, xy[0]] - env_state[:, xy[1]], axis=1) < NEAR_M
     return near & (height > height.min() + LIFTED_M)
+
+
+def placing(task: str, ds: LeRobotDataset, frames: list[dict]) -> np.ndarray:
+    """`placing_mask` of the sampled frames."""
+    state = torch.stack([f[OBS_ENV_STATE] for f in frames]).numpy()
+    return placing_mask(task, list(ds.features[OBS_ENV_STATE]["names"]), state)
 
 
 def predicted_targets(checkpoint: str, ds: LeRobotDataset, frames: list[dict], horizon: int) -> np.ndarray:

@@ -42,6 +42,9 @@ class Profile:
     # (distractor_copies.py): the expert's actions, which never read them, over other layouts of them
     distractor_copies: int = 0
     redrawn_rows: tuple[str, ...] = ("ring", "stand")  # the rows whose distractors those copies redraw
+    # train on the demos plus this many copies of each one's placing segment (placing_copies.py): the
+    # frames from the carried object's arrival near its target's axis to the end, sampled more often
+    placing_copies: int = 0
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -56,6 +59,10 @@ class Profile:
         if self.distractor_copies and (self.recovery_from or self.sort_distractors or self.obs_type != "state"):
             raise ValueError(
                 f"profile {self.name!r}: `distractor_copies` copies state demos listed by colour, without recoveries"
+            )
+        if self.placing_copies and (self.recovery_from or self.distractor_copies or self.obs_type != "state"):
+            raise ValueError(
+                f"profile {self.name!r}: `placing_copies` copies state demos, without recoveries or distractor copies"
             )
 
     @property
@@ -396,6 +403,10 @@ PROFILES = {
         distractor_copies=4,
         redrawn_rows=("ring",),
     ),
+    # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each one's placing segment (the last ~53
+    # of 146 frames: the ring within 3 cm of the red peg's axis, lifted), the same steps and batch: the fit
+    # there is 4-6 mm off sideways on the training frames themselves, so is the placement under-sampled?
+    "cpu-4k-ring-placing": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-placing", train_seeds=(1, 2), placing_copies=4),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
     # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), ACT 4% (28%;

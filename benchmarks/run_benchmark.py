@@ -53,7 +53,15 @@ def record_demos(profile: Profile, task: str) -> Path:
 def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
     (on top of the source profile's own training data, so recovery profiles chain DAgger iterations), or
-    copies of the demos with the distractors redrawn."""
+    copies of the demos with the distractors redrawn, or of their placing segments."""
+    if profile.placing_copies:
+        from placing_copies import write_placing_copies
+
+        demos = record_demos(profile, task)
+        out = demos.with_name(f"{demos.name}_placing{profile.placing_copies}")
+        if not out.exists():
+            write_placing_copies(task, demos, out, profile.placing_copies)
+        return out
     if profile.distractor_copies:
         from distractor_copies import write_copies
 

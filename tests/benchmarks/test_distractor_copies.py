@@ -1,15 +1,10 @@
 """distractor_copies.py: its premise (the expert ignores the distractors) and what a copy keeps and redraws."""
 
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
-
-SEED = 3  # a RingInsertion layout the expert completes
+from tests.benchmarks.conftest import RING_SEED, write_ring_demos
 
 
 def swap_distractors(env: gym.Env) -> None:
@@ -32,9 +27,9 @@ def test_the_experts_actions_do_not_depend_on_where_the_distractors_lie():
 
     env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state")
     try:
-        frames, success = rollout(env.unwrapped, SEED, 400)
+        frames, success = rollout(env.unwrapped, RING_SEED, 400)
         swap_distractors(env)
-        swapped_frames, swapped_success = rollout(env.unwrapped, SEED, 400)
+        swapped_frames, swapped_success = rollout(env.unwrapped, RING_SEED, 400)
     finally:
         env.close()
     assert success and swapped_success
@@ -70,39 +65,20 @@ def test_a_redrawn_layout_puts_the_distractors_in_the_free_slots_of_their_rows()
     assert not np.array_equal(rings_only[:, 6:10], state[:, 6:10])
 
 
-def test_copies_keep_the_demos_labels_and_redraw_only_the_distractors(tmp_path):
+def test_copies_keep_the_demos_labels_and_redraw_only_the_distractors(tmp_path, ring_expert_frames):
     from distractor_copies import write_copies
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot_env_panda.panda_env import CONTROL_HZ
-    from lerobot_env_panda.record import ROBOT_TYPE, dataset_features, rollout
 
-    env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state", object_offsets=True)
-    try:
-        frames, success = rollout(env.unwrapped, SEED, 400)
-    finally:
-        env.close()
-    assert success
-    demos = LeRobotDataset.create(
-        "local/demos",
-        fps=CONTROL_HZ,
-        features=dataset_features("RingInsertion-v0", "state", 0, 0, object_offsets=True),
-        root=tmp_path / "demos",
-        robot_type=ROBOT_TYPE,
-        use_videos=False,
-    )
-    for frame in frames[:40]:
-        demos.add_frame(frame)
-    demos.save_episode()
-    demos.finalize()
-
+    frames = ring_expert_frames[:40]
+    write_ring_demos(tmp_path / "demos", [frames])
     assert write_copies(tmp_path / "demos", tmp_path / "copies", copies=2) == {"episodes": 3, "frames": 120}
     out = LeRobotDataset("local/copies", root=tmp_path / "copies").hf_dataset.with_format("numpy")
     episode = np.asarray(out["episode_index"])
     env_state = np.asarray(out["observation.environment_state"])
-    original = np.array([f["observation.environment_state"] for f in frames[:40]])
+    original = np.array([f["observation.environment_state"] for f in frames])
     np.testing.assert_array_equal(env_state[episode == 0], original)
     for copy in (1, 2):
-        np.testing.assert_array_equal(np.asarray(out["action"])[episode == copy], [f["action"] for f in frames[:40]])
+        np.testing.assert_array_equal(np.asarray(out["action"])[episode == copy], [f["action"] for f in frames])
         np.testing.assert_array_equal(env_state[episode == copy][:, :6], original[:, :6])
         np.testing.assert_array_equal(env_state[episode == copy][:, 14:], original[:, 14:])  # the offsets
         assert np.abs(env_state[episode == copy][:, 6:14] - original[:, 6:14]).max() > 1e-3

@@ -109,3 +109,23 @@ def test_every_profile_pools_and_shares_only_runs_of_its_own_settings():
         ("cpu-demo-relative-all", "RingInsertion-v0"),
         ("cpu-demo-relative", "StackCubes-v0"),
     }
+
+
+def test_a_placing_copies_profile_trains_on_copies_made_once_beside_its_demos(monkeypatch, tmp_path):
+    from dataclasses import replace
+
+    import placing_copies
+    import run_benchmark
+    from profiles import PROFILES
+
+    written = []
+    monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
+    monkeypatch.setattr(placing_copies, "write_placing_copies", lambda *args: written.append(args))
+    profile = PROFILES["cpu-4k-ring-placing"]
+    assert run_benchmark.training_data(profile, "RingInsertion-v0") == tmp_path / "ring_placing4"
+    assert written == [("RingInsertion-v0", tmp_path / "ring", tmp_path / "ring_placing4", 4)]
+    (tmp_path / "ring_placing4").mkdir()
+    run_benchmark.training_data(profile, "RingInsertion-v0")
+    assert len(written) == 1  # made once
+    with pytest.raises(ValueError, match="`placing_copies` copies state demos"):
+        replace(profile, distractor_copies=4)
