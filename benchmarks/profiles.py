@@ -38,6 +38,7 @@ class Profile:
     # makes a second one)
     recovery_from: tuple[str, int] | None = None
     recovery_args: tuple[str, ...] = ()  # extra recovery_demos.py arguments (handovers, new layouts)
+    demo_repeats: int = 1  # a recovery profile's demos, this many times over beside its recovery episodes
     # train on the demos plus this many copies of each with RingInsertion's distractors redrawn
     # (distractor_copies.py): the expert's actions, which never read them, over other layouts of them
     distractor_copies: int = 0
@@ -59,6 +60,10 @@ class Profile:
         if self.distractor_copies and (self.recovery_from or self.sort_distractors or self.obs_type != "state"):
             raise ValueError(
                 f"profile {self.name!r}: `distractor_copies` copies state demos listed by colour, without recoveries"
+            )
+        if self.demo_repeats != 1 and (self.recovery_from is None or self.demo_repeats < 2):
+            raise ValueError(
+                f"profile {self.name!r}: `demo_repeats` repeats a recovery profile's demos, 2 or more times"
             )
         if self.placing_copies and (self.recovery_from or self.distractor_copies or self.obs_type != "state"):
             raise ValueError(
@@ -490,6 +495,17 @@ PROFILES = {
         tasks=("RingInsertion-v0",),
         object_offsets=True,
         recovery_from=("cpu-4k-ring-relative", 4000),
+    ),
+    # `cpu-ring-relative-recovery` with its demos three times over beside the 84 recovery episodes (13140 +
+    # 3528 frames): the recoveries fixed the descent on the demo layouts but, at 45% of the frames, cost the
+    # grasp (ring picked 70 / 68% against 82%). Do the demos, sampled as often as the grasp needs, keep both?
+    "cpu-ring-relative-recovery-demos3": replace(
+        _CPU,
+        name="cpu-ring-relative-recovery-demos3",
+        tasks=("RingInsertion-v0",),
+        object_offsets=True,
+        recovery_from=("cpu-4k-ring-relative", 4000),
+        demo_repeats=3,
     ),
     # The `cpu` table's settings with the env's `object_offsets` (the question of the two profiles above and
     # below at the table's 12000 steps and dropout 0.1): StackCubes and BoxLid here, RingInsertion's runs

@@ -74,6 +74,10 @@ def training_data(profile: Profile, task: str) -> Path:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]
     base = training_data(source, task) if source.recovery_from else record_demos(profile, task)
+    if profile.demo_repeats > 1:
+        from demo_copies import repeat_demos
+
+        base = repeat_demos(base, base.with_name(f"{base.name}_x{profile.demo_repeats}"), profile.demo_repeats)
     demos = data_root(profile, task)
     out = demos.with_name(demos.name + "_recovery")
     if not out.exists():

@@ -1,9 +1,11 @@
 """Benchmark profiles derived from others change exactly the argument they name."""
 
 import sys
+from dataclasses import replace
 from importlib import import_module
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
@@ -129,3 +131,40 @@ def test_a_placing_copies_profile_trains_on_copies_made_once_beside_its_demos(mo
     assert len(written) == 1  # made once
     with pytest.raises(ValueError, match="`placing_copies` copies state demos"):
         replace(profile, distractor_copies=4)
+
+
+def test_a_recovery_profile_with_demo_repeats_joins_the_recoveries_to_the_repeated_demos(monkeypatch, tmp_path):
+    import demo_copies
+    import run_benchmark
+    from profiles import PROFILES
+
+    profile = PROFILES["cpu-ring-relative-recovery-demos3"]
+    (tmp_path / "qil_seed1" / "train" / "checkpoints" / "004000" / "pretrained_model").mkdir(parents=True)
+    monkeypatch.setattr(run_benchmark, "HERE", tmp_path)
+    monkeypatch.setattr(run_benchmark, "run_path", lambda *args: tmp_path / "qil_seed1")
+    monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
+    repeats, commands = [], []
+    monkeypatch.setattr(demo_copies, "repeat_demos", lambda demos, out, times: repeats.append((demos, times)) or out)
+    monkeypatch.setattr(run_benchmark.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
+    run_benchmark.training_data(profile, "RingInsertion-v0")
+    assert repeats == [(tmp_path / "ring", 3)]
+    (command,) = commands
+    assert command[command.index("--demos") + 1] == str(tmp_path / "ring_x3")
+    with pytest.raises(ValueError, match="`demo_repeats` repeats a recovery profile's demos"):
+        replace(PROFILES["cpu-4k-ring-relative"], demo_repeats=3)
+
+
+def test_repeated_demos_are_the_demos_over_again(tmp_path, ring_expert_frames):
+    from demo_copies import repeat_demos
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from tests.benchmarks.conftest import write_ring_demos
+
+    write_ring_demos(tmp_path / "demos", [ring_expert_frames[:30], ring_expert_frames[30:50]])
+    out = repeat_demos(tmp_path / "demos", tmp_path / "x3", 3)
+    table = LeRobotDataset("local/x3", root=out).hf_dataset.with_format("numpy")
+    recorded = np.array([f["action"] for f in ring_expert_frames[:50]])
+    np.testing.assert_array_equal(np.asarray(table["action"]), np.concatenate([recorded] * 3))
+    assert list(np.unique(np.asarray(table["episode_index"]), return_counts=True)[1]) == [30, 20] * 3
+    with pytest.raises(SystemExit, match="at least 2"):
+        repeat_demos(tmp_path / "demos", tmp_path / "x1", 1)
