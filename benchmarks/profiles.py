@@ -500,6 +500,7 @@ PROFILES = {
     # `cpu-ring-relative-recovery` with its demos three times over beside the 84 recovery episodes (13140 +
     # 3528 frames): the recoveries fixed the descent on the demo layouts but, at 45% of the frames, cost the
     # grasp (ring picked 70 / 68% against 82%). Do the demos, sampled as often as the grasp needs, keep both?
+    # Measured (QIL seed 1): inserted 38 / 38%, ring picked 78%: the grasp back, the insertion level (36 / 42%).
     "cpu-ring-relative-recovery-demos3": replace(
         _CPU,
         name="cpu-ring-relative-recovery-demos3",
