@@ -412,6 +412,7 @@ PROFILES = {
     # of 146 frames: the ring within 3 cm of the red peg's axis, lifted), the same steps and batch: the fit
     # there is 4-6 mm off sideways on the training frames themselves, so is the placement under-sampled?
     # Measured (QIL seeds 1, 2): inserted 24, 14% (40, 32 without; p 0.009 pooled), ring picked 76, 76%.
+    # ACT seed 1: inserted 20% (28 without), ring picked 80% (76).
     "cpu-4k-ring-placing": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-placing", train_seeds=(1, 2), placing_copies=4),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
