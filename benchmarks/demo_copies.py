@@ -56,12 +56,10 @@ def write_episodes(out: Path, source: LeRobotDataset, keys: list[str], episodes:
     work.rename(out)
 
 
-def repeat_demos(demos: Path, out: Path, times: int) -> Path:
+def repeat_demos(demos: Path, out: Path, times: int) -> None:
     """`demos` written `times` times over into one dataset at `out`: the same episodes sampled `times` as often
-    beside data joined to them later (a recovery profile's episodes). Made once; `out` is returned."""
+    beside data joined to them later (a recovery profile's episodes)."""
     if times < 2:
         raise SystemExit(f"repeating demos needs at least 2 repeats, not {times}")
-    if not out.exists():
-        source, keys, episodes = read_episodes(demos)
-        write_episodes(out, source, keys, (e for _ in range(times) for e in episodes))
-    return out
+    source, keys, episodes = read_episodes(demos)
+    write_episodes(out, source, keys, (e for _ in range(times) for e in episodes))

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from demo_copies import read_episodes, write_episodes
+from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot_env_panda.tasks.ring_insertion import (
     JITTER,
     RING_ROW_Y,
@@ -28,7 +29,6 @@ from lerobot_env_panda.tasks.ring_insertion import (
 )
 from tqdm import tqdm
 
-ENV_STATE = "observation.environment_state"
 # row -> (red object's x column, the row's y, the two distractors' (x, y) columns)
 ROWS = {
     kind: (names.index(red), row_y, [names.index(f"{colour}_{kind}_pos_x") for colour in ("green", "blue")])
@@ -54,7 +54,7 @@ def check_layout(names: list[str]) -> None:
     expected = list(RingInsertion.env_state_names)
     if names[: len(expected)] != expected:
         raise SystemExit(
-            f"{ENV_STATE} is {names[: len(expected)]}, not RingInsertion's by-colour layout {expected}: "
+            f"{OBS_ENV_STATE} is {names[: len(expected)]}, not RingInsertion's by-colour layout {expected}: "
             "only demos recorded without --sort-distractors can be copied"
         )
 
@@ -67,7 +67,7 @@ def write_copies(demos: Path, out: Path, copies: int, seed: int = 0, rows: tuple
     if not rows or set(rows) - set(ROWS):
         raise SystemExit(f"--rows must name some of {list(ROWS)}, not {list(rows)}")
     source, keys, episodes = read_episodes(demos)
-    check_layout(source.meta.features[ENV_STATE]["names"])
+    check_layout(source.meta.features[OBS_ENV_STATE]["names"])
     rng = np.random.default_rng(seed)
     sets = tqdm(range(copies + 1), desc="demos, then copies", unit="set")
     write_episodes(
@@ -75,12 +75,15 @@ def write_copies(demos: Path, out: Path, copies: int, seed: int = 0, rows: tuple
         source,
         keys,
         (
-            episode if copy == 0 else {**episode, ENV_STATE: redraw(episode[ENV_STATE], rng, rows)}
+            episode if copy == 0 else {**episode, OBS_ENV_STATE: redraw(episode[OBS_ENV_STATE], rng, rows)}
             for copy in sets
             for episode in episodes
         ),
     )
-    return {"episodes": len(episodes) * (copies + 1), "frames": sum(len(e[ENV_STATE]) for e in episodes) * (copies + 1)}
+    return {
+        "episodes": len(episodes) * (copies + 1),
+        "frames": sum(len(e[OBS_ENV_STATE]) for e in episodes) * (copies + 1),
+    }
 
 
 def main() -> None:

@@ -16,9 +16,8 @@ from pathlib import Path
 import numpy as np
 from demo_copies import read_episodes, write_episodes
 from fit_error import PLACING, placing_mask
+from lerobot.utils.constants import OBS_ENV_STATE
 from tqdm import tqdm
-
-ENV_STATE = "observation.environment_state"
 
 
 def placing_start(task: str, names: list[str], env_state: np.ndarray) -> int:
@@ -36,14 +35,14 @@ def write_placing_copies(task: str, demos: Path, out: Path, copies: int) -> dict
     if copies < 1:
         raise SystemExit(f"--copies must be at least 1, not {copies}")
     source, keys, episodes = read_episodes(demos)
-    names = list(source.meta.features[ENV_STATE]["names"])
-    segments = [{k: v[placing_start(task, names, e[ENV_STATE]) :] for k, v in e.items()} for e in episodes]
+    names = list(source.meta.features[OBS_ENV_STATE]["names"])
+    segments = [{k: v[placing_start(task, names, e[OBS_ENV_STATE]) :] for k, v in e.items()} for e in episodes]
     sets = tqdm(range(copies + 1), desc="demos, then placing copies", unit="set")
     write_episodes(out, source, keys, (e for copy in sets for e in (segments if copy else episodes)))
     return {
         "episodes": len(episodes) * (copies + 1),
-        "frames": sum(len(e[ENV_STATE]) for e in episodes) + copies * sum(len(s[ENV_STATE]) for s in segments),
-        "placing_frames_per_demo": float(np.mean([len(s[ENV_STATE]) for s in segments])),
+        "frames": sum(len(e[OBS_ENV_STATE]) for e in episodes) + copies * sum(len(s[OBS_ENV_STATE]) for s in segments),
+        "placing_frames_per_demo": float(np.mean([len(s[OBS_ENV_STATE]) for s in segments])),
     }
 
 

@@ -204,6 +204,15 @@ _RING_4K_RELATIVE = replace(
     object_offsets=True,
 )
 
+# One HG-DAgger iteration near the peg on top of the offsets: the 4000-step offsets checkpoint drives.
+_RING_RELATIVE_RECOVERY = replace(
+    _CPU,
+    name="cpu-ring-relative-recovery",
+    tasks=("RingInsertion-v0",),
+    object_offsets=True,
+    recovery_from=("cpu-4k-ring-relative", 4000),
+)
+
 PROFILES = {
     "cpu": replace(_CPU, seeds_from=("cpu-seed2", "cpu-seed3")),
     "cpu-4k": _CPU_4K,
@@ -491,24 +500,13 @@ PROFILES = {
         name="cpu-4k-ring-dropout02",
         train_seeds=(1,),
     ),
-    "cpu-ring-relative-recovery": replace(
-        _CPU,
-        name="cpu-ring-relative-recovery",
-        tasks=("RingInsertion-v0",),
-        object_offsets=True,
-        recovery_from=("cpu-4k-ring-relative", 4000),
-    ),
-    # `cpu-ring-relative-recovery` with its demos three times over beside the 84 recovery episodes (13140 +
-    # 3528 frames): the recoveries fixed the descent on the demo layouts but, at 45% of the frames, cost the
+    "cpu-ring-relative-recovery": _RING_RELATIVE_RECOVERY,
+    # `cpu-ring-relative-recovery` with its demos three times over beside its recovery episodes (here 78, 13140
+    # + 3276 frames): the recoveries fixed the descent on the demo layouts but, at 45% of the frames, cost the
     # grasp (ring picked 70 / 68% against 82%). Do the demos, sampled as often as the grasp needs, keep both?
     # Measured (QIL seed 1): inserted 38 / 38%, ring picked 78%: the grasp back, the insertion level (36 / 42%).
     "cpu-ring-relative-recovery-demos3": replace(
-        _CPU,
-        name="cpu-ring-relative-recovery-demos3",
-        tasks=("RingInsertion-v0",),
-        object_offsets=True,
-        recovery_from=("cpu-4k-ring-relative", 4000),
-        demo_repeats=3,
+        _RING_RELATIVE_RECOVERY, name="cpu-ring-relative-recovery-demos3", demo_repeats=3
     ),
     # The `cpu` table's settings with the env's `object_offsets` (the question of the two profiles above and
     # below at the table's 12000 steps and dropout 0.1): StackCubes and BoxLid here, RingInsertion's runs

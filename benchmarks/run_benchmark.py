@@ -50,6 +50,14 @@ def record_demos(profile: Profile, task: str) -> Path:
     )
 
 
+def made_beside(demos: Path, suffix: str, make) -> Path:
+    """The dataset `make(demos, out)` writes at `out`, `demos`' sibling named with `suffix`; made once."""
+    out = demos.with_name(demos.name + suffix)
+    if not out.exists():
+        make(demos, out)
+    return out
+
+
 def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
     (on top of the source profile's own training data, so recovery profiles chain DAgger iterations), or
@@ -57,19 +65,13 @@ def training_data(profile: Profile, task: str) -> Path:
     if profile.placing_copies:
         from placing_copies import write_placing_copies
 
-        demos = record_demos(profile, task)
-        out = demos.with_name(f"{demos.name}_placing{profile.placing_copies}")
-        if not out.exists():
-            write_placing_copies(task, demos, out, profile.placing_copies)
-        return out
+        n = profile.placing_copies
+        return made_beside(record_demos(profile, task), f"_placing{n}", partial(write_placing_copies, task, copies=n))
     if profile.distractor_copies:
         from distractor_copies import write_copies
 
-        demos = record_demos(profile, task)
-        out = demos.with_name(f"{demos.name}_copies{profile.distractor_copies}")
-        if not out.exists():
-            write_copies(demos, out, profile.distractor_copies, rows=profile.redrawn_rows)
-        return out
+        make = partial(write_copies, copies=profile.distractor_copies, rows=profile.redrawn_rows)
+        return made_beside(record_demos(profile, task), f"_copies{profile.distractor_copies}", make)
     if profile.recovery_from is None:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]
@@ -77,7 +79,7 @@ def training_data(profile: Profile, task: str) -> Path:
     if profile.demo_repeats > 1:
         from demo_copies import repeat_demos
 
-        base = repeat_demos(base, base.with_name(f"{base.name}_x{profile.demo_repeats}"), profile.demo_repeats)
+        base = made_beside(base, f"_x{profile.demo_repeats}", partial(repeat_demos, times=profile.demo_repeats))
     demos = data_root(profile, task)
     out = demos.with_name(demos.name + "_recovery")
     if not out.exists():

@@ -122,7 +122,9 @@ def test_a_placing_copies_profile_trains_on_copies_made_once_beside_its_demos(mo
 
     written = []
     monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
-    monkeypatch.setattr(placing_copies, "write_placing_copies", lambda *args: written.append(args))
+    monkeypatch.setattr(
+        placing_copies, "write_placing_copies", lambda *args, **kwargs: written.append((*args, *kwargs.values()))
+    )
     profile = PROFILES["cpu-4k-ring-placing"]
     assert run_benchmark.training_data(profile, "RingInsertion-v0") == tmp_path / "ring_placing4"
     assert written == [("RingInsertion-v0", tmp_path / "ring", tmp_path / "ring_placing4", 4)]
@@ -144,7 +146,7 @@ def test_a_recovery_profile_with_demo_repeats_joins_the_recoveries_to_the_repeat
     monkeypatch.setattr(run_benchmark, "run_path", lambda *args: tmp_path / "qil_seed1")
     monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
     repeats, commands = [], []
-    monkeypatch.setattr(demo_copies, "repeat_demos", lambda demos, out, times: repeats.append((demos, times)) or out)
+    monkeypatch.setattr(demo_copies, "repeat_demos", lambda demos, out, times: repeats.append((demos, times)))
     monkeypatch.setattr(run_benchmark.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
     run_benchmark.training_data(profile, "RingInsertion-v0")
     assert repeats == [(tmp_path / "ring", 3)]
@@ -161,8 +163,8 @@ def test_repeated_demos_are_the_demos_over_again(tmp_path, ring_expert_frames):
     from tests.benchmarks.conftest import write_ring_demos
 
     write_ring_demos(tmp_path / "demos", [ring_expert_frames[:30], ring_expert_frames[30:50]])
-    out = repeat_demos(tmp_path / "demos", tmp_path / "x3", 3)
-    table = LeRobotDataset("local/x3", root=out).hf_dataset.with_format("numpy")
+    repeat_demos(tmp_path / "demos", tmp_path / "x3", 3)
+    table = LeRobotDataset("local/x3", root=tmp_path / "x3").hf_dataset.with_format("numpy")
     recorded = np.array([f["action"] for f in ring_expert_frames[:50]])
     np.testing.assert_array_equal(np.asarray(table["action"]), np.concatenate([recorded] * 3))
     assert list(np.unique(np.asarray(table["episode_index"]), return_counts=True)[1]) == [30, 20] * 3
