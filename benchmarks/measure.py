@@ -40,6 +40,7 @@ def record_expert_demos(
     sort_distractors: bool = False,
     perturb_waypoints: bool = False,
     seed_list: tuple[int, ...] = (),
+    fine_offsets: bool = False,
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` (or from the seeds `seed_list`) into
     `root` with `lerobot-panda-record`; returns `root`."""
@@ -50,6 +51,8 @@ def record_expert_demos(
         cmd += ["--height", str(image_size[0]), "--width", str(image_size[1])]
     if object_offsets:
         cmd.append("--object-offsets")
+    if fine_offsets:
+        cmd.append("--fine-offsets")
     if sort_distractors:
         cmd.append("--sort-distractors")
     if perturb_waypoints:
@@ -190,13 +193,14 @@ def checkpoint_config(checkpoint: Path | str) -> dict:
     return json.loads((Path(checkpoint) / "config.json").read_text())
 
 
-def checkpoint_object_offsets(checkpoint: Path | str, task: str) -> bool:
-    """Whether `checkpoint` was trained on the panda env's `object_offsets` observations (its
+def checkpoint_offsets(checkpoint: Path | str, task: str) -> dict[str, bool]:
+    """The panda env's `object_offsets` and `fine_offsets` that `checkpoint` was trained on (its
     environment_state input has their length)."""
     from lerobot_env_panda.tasks import TASKS
 
     dim = checkpoint_config(checkpoint)["input_features"]["observation.environment_state"]["shape"][0]
-    return dim == len(TASKS[task].state_names(object_offsets=True))
+    options = ({"object_offsets": o, "fine_offsets": f} for o, f in ((False, False), (True, False), (True, True)))
+    return next(opts for opts in options if len(TASKS[task].state_names(**opts)) == dim)
 
 
 def checkpoint_action_type(checkpoint: Path | str) -> str:

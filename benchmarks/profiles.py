@@ -28,6 +28,7 @@ class Profile:
     image_size: tuple[int, int] | None = None
     device: str = "cpu"
     object_offsets: bool = False  # the panda env's `object_offsets` observations, for recording, training and eval
+    fine_offsets: bool = False  # with them, the env's `fine_offsets` (tanh(offset / 1 cm)) too
     action_type: str = "joint_pos"  # the panda env's action space, for recording and eval (`grip_pose`: IK in the env)
     sort_distractors: bool = False  # the panda env's `sort_distractors` observations, for recording, training and eval
     perturb_waypoints: bool = False  # demos by the recorder's perturbed expert (evaluation is unchanged)
@@ -55,6 +56,8 @@ class Profile:
     act_from: str | None = None
 
     def __post_init__(self) -> None:
+        if self.fine_offsets and not self.object_offsets:
+            raise ValueError(f"profile {self.name!r}: `fine_offsets` needs `object_offsets`")
         if self.demo_seeds and (len(self.demo_seeds) != self.n_demos or self.demo_seed):
             raise ValueError(f"profile {self.name!r}: `demo_seeds` must list `n_demos` seeds and leave `demo_seed` 0")
         if self.distractor_copies and (self.recovery_from or self.sort_distractors or self.obs_type != "state"):
@@ -398,6 +401,12 @@ PROFILES = {
         train_seeds=(1, 2),
         action_type="grip_pose",
     ),
+    # The same with the env's `fine_offsets` beside the offsets: tanh(offset / 1 cm) of the ring's offsets from
+    # the grip site and from the peg's top. Normalized by their spread over whole episodes, the offsets make
+    # the peg's 4.5 mm of clearance a few hundredths of a unit; the fine ones make the last centimetre span
+    # most of theirs. Asks whether the input's resolution is what the aim lacks (the fit is 4-6 mm off
+    # sideways over the peg even on training frames).
+    "cpu-4k-ring-fine": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-fine", fine_offsets=True),
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each with the green and blue rings and
     # stands redrawn (150 episodes; the red ring's and stand's 30 layouts unchanged): both policies read the
     # distractors as much as the red ring and miss picks the expert makes regardless of them.

@@ -41,7 +41,7 @@ from lerobot_env_panda.experts.ring_insertion import GRASP_Z, ring_insertion_pha
 from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
 from lerobot_env_panda.record import ROBOT_TYPE, dataset_features, play  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT  # noqa: E402
-from measure import checkpoint_object_offsets  # noqa: E402
+from measure import checkpoint_offsets  # noqa: E402
 from rollout import roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
@@ -109,11 +109,12 @@ def handover_episode(policy, pre, post, env, seed: int, handover: Handover) -> d
     return {"seed": seed, "outcome": outcome, "frames": frames if success else [], **start}
 
 
-def write_episodes(root: Path, episodes: list[dict], object_offsets: bool) -> None:
+def write_episodes(root: Path, episodes: list[dict], offsets: dict[str, bool]) -> None:
+    """`episodes`' frames as a dataset at `root`, with the env's offset options `offsets`."""
     ds = LeRobotDataset.create(
         "local/recovery",
         fps=CONTROL_HZ,
-        features=dataset_features(TASK, "state", 0, 0, object_offsets),
+        features=dataset_features(TASK, "state", 0, 0, **offsets),
         root=root,
         robot_type=ROBOT_TYPE,
         use_videos=False,
@@ -138,7 +139,7 @@ def build(
         raise SystemExit("no recovery episode was kept: the expert never recovered from the policy's states")
     work = out.with_name(out.name + ".partial")
     shutil.rmtree(work, ignore_errors=True)
-    write_episodes(work / "recovery", kept, checkpoint_object_offsets(checkpoint, TASK))
+    write_episodes(work / "recovery", kept, checkpoint_offsets(checkpoint, TASK))
     aggregate_datasets(
         ["local/demos", "local/recovery"], f"local/{out.name}", roots=[demos, work / "recovery"], aggr_root=work / "all"
     )

@@ -125,7 +125,8 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
         data = f"`{source}`'s training data" if PROFILES[source].recovery_from else data
         data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps"
         data += f", `{' '.join(profile.recovery_args)}`)" if profile.recovery_args else ")"
-    observations = f"{profile.obs_type}{' + object offsets' if profile.object_offsets else ''} observations"
+    offsets = " + object offsets" * profile.object_offsets + " (and fine ones)" * profile.fine_offsets
+    observations = f"{profile.obs_type}{offsets} observations"
     if profile.action_type != "joint_pos":
         observations += f", `{profile.action_type}` actions"
     lines = [

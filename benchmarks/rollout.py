@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from lerobot.envs.utils import preprocess_observation
 from lerobot_env_panda.configs import PandaEnvConfig
-from measure import checkpoint_action_type, checkpoint_config, checkpoint_object_offsets, load_checkpoint
+from measure import checkpoint_action_type, checkpoint_config, checkpoint_offsets, load_checkpoint
 from profiles import PROFILES
 from tqdm import tqdm
 
@@ -59,7 +59,7 @@ def roll_out_sets(
     env_cfg = PandaEnvConfig(
         task=task,
         obs_type="state",
-        object_offsets=checkpoint_object_offsets(checkpoint, task),
+        **checkpoint_offsets(checkpoint, task),
         action_type=checkpoint_action_type(checkpoint),
         sort_distractors=sort_distractors,
     )

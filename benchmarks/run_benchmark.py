@@ -47,6 +47,7 @@ def record_demos(profile: Profile, task: str) -> Path:
         profile.sort_distractors,
         profile.perturb_waypoints,
         profile.demo_seeds,
+        profile.fine_offsets,
     )
 
 
@@ -103,6 +104,8 @@ def env_args(profile: Profile, task: str) -> list[str]:
         ]
     if profile.object_offsets:
         args.append("--env.object_offsets=true")
+    if profile.fine_offsets:
+        args.append("--env.fine_offsets=true")
     if profile.action_type != "joint_pos":
         args.append(f"--env.action_type={profile.action_type}")
     if profile.sort_distractors:

@@ -32,3 +32,15 @@ def test_checkpoint_action_type_follows_the_action_length(tmp_path):
         config = {"output_features": {"action": {"type": "ACTION", "shape": [dim]}}}
         (tmp_path / "config.json").write_text(json.dumps(config))
         assert checkpoint_action_type(tmp_path) == expected
+
+
+def test_checkpoint_offsets_follow_the_environment_state_length(tmp_path):
+    import json
+
+    from measure import checkpoint_offsets
+
+    for dim, expected in ((14, (False, False)), (20, (True, False)), (26, (True, True))):
+        config = {"input_features": {"observation.environment_state": {"type": "ENV", "shape": [dim]}}}
+        (tmp_path / "config.json").write_text(json.dumps(config))
+        offsets = checkpoint_offsets(tmp_path, "RingInsertion-v0")
+        assert (offsets["object_offsets"], offsets["fine_offsets"]) == expected

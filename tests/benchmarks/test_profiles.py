@@ -32,18 +32,33 @@ def test_a_grip_pose_profile_records_and_evaluates_in_that_action_space():
     assert not any(a.startswith("--env.action_type") for a in env_args(PROFILES["cpu"], "RingInsertion-v0"))
 
 
-def test_a_sorted_distractors_profile_records_and_evaluates_with_them(monkeypatch):
+@pytest.mark.parametrize(
+    ("name", "env_flag", "record_flag"),
+    [
+        ("cpu-4k-ring-sorted", "--env.sort_distractors=true", "--sort-distractors"),
+        ("cpu-4k-ring-fine", "--env.fine_offsets=true", "--fine-offsets"),
+    ],
+)
+def test_an_observation_option_profile_records_and_evaluates_with_it(monkeypatch, name, env_flag, record_flag):
     import measure
     from profiles import PROFILES
     from run_benchmark import env_args, record_demos
 
-    profile = PROFILES["cpu-4k-ring-sorted"]
-    assert "--env.sort_distractors=true" in env_args(profile, "RingInsertion-v0")
-    assert "--env.sort_distractors=true" not in env_args(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
+    profile = PROFILES[name]
+    assert env_flag in env_args(profile, "RingInsertion-v0")
+    assert env_flag not in env_args(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
     commands = []
     monkeypatch.setattr(measure.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
     record_demos(profile, "RingInsertion-v0")
-    assert "--sort-distractors" in commands[0] and "--object-offsets" in commands[0]
+    record_demos(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
+    assert record_flag in commands[0] and "--object-offsets" in commands[0] and record_flag not in commands[1]
+
+
+def test_fine_offsets_without_the_offsets_are_refused():
+    from profiles import PROFILES
+
+    with pytest.raises(ValueError, match="`fine_offsets` needs `object_offsets`"):
+        replace(PROFILES["cpu"], fine_offsets=True)
 
 
 def test_a_perturbed_demos_profile_records_with_the_flag_and_evaluates_without(monkeypatch):

@@ -98,6 +98,28 @@ def test_envconfig_object_offsets_reach_the_features_the_env_and_the_recorder():
     assert PandaEnvConfig(task="RingInsertion-v0", obs_type="state").features["environment_state"].shape == (14,)
 
 
+def test_envconfig_fine_offsets_reach_the_features_the_env_and_the_recorder(capsys):
+    from lerobot.envs.factory import make_env
+    from lerobot_env_panda.configs import PandaEnvConfig
+    from lerobot_env_panda.record import dataset_features, parse_args
+
+    cfg = PandaEnvConfig(task="StackCubes-v0", obs_type="state", object_offsets=True, fine_offsets=True)
+    assert cfg.features["environment_state"].shape == (19,)
+    vec = make_env(cfg, n_envs=1)["panda"][0]
+    try:
+        obs, _ = vec.reset(seed=[0])
+        assert obs["environment_state"].shape == (1, 19)
+    finally:
+        vec.close()
+    names = dataset_features("StackCubes-v0", "state", 0, 0, object_offsets=True, fine_offsets=True)
+    assert names["observation.environment_state"]["names"][-1] == "fine_red_cube_from_stacked_z"
+    with pytest.raises(ValueError, match="it needs `object_offsets`"):
+        PandaEnvConfig(task="StackCubes-v0", obs_type="state", fine_offsets=True)
+    with pytest.raises(SystemExit):
+        parse_args(["--task", "StackCubes-v0", "--episodes", "1", "--repo-id", "a/b", "--root", "x", "--fine-offsets"])
+    assert "`--fine-offsets` magnifies the object offsets: it needs `--object-offsets`" in capsys.readouterr().err
+
+
 def test_envconfig_sort_distractors_reaches_the_env_and_the_recorder():
     from lerobot.envs.factory import make_env
     from lerobot_env_panda.configs import PandaEnvConfig

@@ -154,6 +154,29 @@ def test_ring_offsets_in_the_environment_state_follow_the_ring(make_env):
     assert np.linalg.norm(from_grip) > 0.05, "the hand is at home, far from the ring"
 
 
+def test_fine_offsets_magnify_the_last_centimetre_and_saturate_beyond(make_env):
+    env = make_env("RingInsertion-v0", object_offsets=True, fine_offsets=True)
+    env.reset(seed=0)
+    names = env.task_spec.state_names(object_offsets=True, fine_offsets=True)
+    assert len(names) == 26 and names[20:23] == (
+        "fine_red_ring_from_grip_x",
+        "fine_red_ring_from_grip_y",
+        "fine_red_ring_from_grip_z",
+    )
+    _ring_at_peg(env, 0.003, PEG_TOP + 0.02)
+    state = env._observation()["environment_state"]
+    fine = state[names.index("fine_red_ring_from_peg_top_x") :][:3]
+    # 3 mm sideways reads 0.29 (tanh 0.3), 2 cm above reads 0.96: the clearance spans a third of the range
+    np.testing.assert_allclose(fine, np.tanh(np.array([0.003, 0.0, 0.02]) / 0.01), atol=1e-5)
+    np.testing.assert_allclose(state[20:26], np.tanh(state[14:20] / 0.01), atol=1e-6)
+    assert np.abs(state[20:23]).min() > 0.99, "the hand is at home, tens of cm from the ring: saturated"
+
+
+def test_fine_offsets_without_the_offsets_are_refused(make_env):
+    with pytest.raises(ValueError, match="`fine_offsets` magnifies the object offsets: it needs `object_offsets`"):
+        make_env("RingInsertion-v0", fine_offsets=True)
+
+
 def _swap_distractors(env) -> None:
     """Swap the green and blue rings' places, and the green and blue stands'."""
     rings = [env.data.xpos[env.model.body(f"ring_{c}").id].copy() for c in ("green", "blue")]

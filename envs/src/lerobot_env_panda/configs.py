@@ -42,6 +42,10 @@ class PandaEnvConfig(EnvConfig):
         observation_width: camera image width in pixels.
         object_offsets: ``environment_state`` also holds the moved object's offsets from the grip site
             and from its goal (see ``PandaEnv``); the dataset must have been recorded the same way.
+        fine_offsets: with ``object_offsets``, ``environment_state`` also holds ``tanh(offset / 1 cm)`` of
+            each offset: a normalization over the whole workspace makes the last millimetres of a
+            placement a few hundredths of a unit, these make them tenths (see ``PandaEnv``); recorded
+            with ``lerobot-panda-record --object-offsets --fine-offsets``.
         action_type: ``joint_pos`` (default, the paper's: 7 arm joint targets and the gripper) or
             ``grip_pose`` (the grip site's x, y, z, yaw and the gripper, solved by the env's IK); the
             dataset must have been recorded with the same (``lerobot-panda-record --action-type``).
@@ -58,6 +62,7 @@ class PandaEnvConfig(EnvConfig):
     observation_height: int = 128
     observation_width: int = 128
     object_offsets: bool = False
+    fine_offsets: bool = False
     action_type: str = "joint_pos"
     sort_distractors: bool = False
     features: dict[str, PolicyFeature] = field(
@@ -87,7 +92,7 @@ class PandaEnvConfig(EnvConfig):
         if self.episode_length < 1:
             raise ValueError(f"`episode_length` ({self.episode_length}) must be >= 1")
         if self.obs_type in ("state", "pixels_state"):
-            dim = len(TASKS[self.task].state_names(self.object_offsets))
+            dim = len(TASKS[self.task].state_names(self.object_offsets, fine_offsets=self.fine_offsets))
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(dim,))
         if self.obs_type in ("pixels_agent_pos", "pixels_state"):
             shape = (self.observation_height, self.observation_width, 3)
@@ -106,6 +111,7 @@ class PandaEnvConfig(EnvConfig):
             "observation_width": self.observation_width,
             "observation_height": self.observation_height,
             "object_offsets": self.object_offsets,
+            "fine_offsets": self.fine_offsets,
             "action_type": self.action_type,
             "sort_distractors": self.sort_distractors,
             "max_episode_steps": self.episode_length,

@@ -37,8 +37,9 @@ space's bounds is accepted and clipped.
 
 ``agent_pos`` = the 7 arm joint positions (rad) and the gripper opening (0 = closed, 1 = fully
 open, 8 cm). ``environment_state`` is documented by each task's ``env_state_names``, and with
-``object_offsets`` by its ``offset_names`` after them (with ``sort_distractors``: ``sorted_env_state_names``
-in place of ``env_state_names``).
+``object_offsets`` by its ``offset_names`` after them, and with ``fine_offsets`` by ``fine_<offset name>``
+after those (with ``sort_distractors``: ``sorted_env_state_names`` in place of ``env_state_names``);
+``Task.state_names`` gives the whole layout.
 
 ## Parameters
 
@@ -51,12 +52,14 @@ in place of ``env_state_names``).
 | observation_height   | int             | 128                   | camera image height (pixels)                   |
 | cameras              | tuple[str, ...] | ``("top", "front")``  | cameras in ``pixels`` (subset of ``CAMERAS``)  |
 | object_offsets       | bool            | ``False``             | append the offsets to ``environment_state`` (*) |
+| fine_offsets         | bool            | ``False``             | also append them magnified near zero (***)     |
 | sort_distractors     | bool            | ``False``             | list the distractors by position, not colour (**) |
 | action_type          | str             | ``"joint_pos"``       | one of ``ACTION_TYPES`` (action space above)   |
 
 (*) the moved object's offsets from the grip site and from its goal, ``offset_names`` of the task.
 (**) RingInsertion's green and blue rings and stands, each pair by x (``distractor_groups`` of the
 task); the other tasks have no distractors, so it changes nothing there.
+(***) ``tanh(offset / FINE_OFFSET_SCALE)`` (1 cm) per entry; needs ``object_offsets``.
 
 The control rate is ``CONTROL_HZ`` (20 Hz: 25 physics steps of 2 ms), also in
 ``metadata["render_fps"]``. Rendering has shadows and reflections off (5x faster on a CPU) and the
@@ -75,6 +78,7 @@ import numpy as np
 from lerobot_env_panda.kinematics import ArmIK, down_rotation
 from lerobot_env_panda.scene import ARM_JOINTS, CAMERAS, FINGER_JOINTS, FINGER_MAX, GRIP_SITE, build_model
 from lerobot_env_panda.tasks import TASKS, Task, make_task
+from lerobot_env_panda.tasks.base import FINE_OFFSET_SCALE
 
 logger = logging.getLogger(__name__)
 
@@ -111,6 +115,7 @@ class PandaEnv(gym.Env):
         object_offsets: bool = False,
         action_type: str = "joint_pos",
         sort_distractors: bool = False,
+        fine_offsets: bool = False,
     ) -> None:
         if obs_type not in OBS_TYPES:
             raise ValueError(f"`obs_type` {obs_type!r} is unknown; choose one of {OBS_TYPES}")
@@ -127,11 +132,13 @@ class PandaEnv(gym.Env):
                 "must be at least 8x8"
             )
         self._task = make_task(task)
+        self._task.state_names(object_offsets, sort_distractors, fine_offsets)  # refuses fine without offsets
         self.task = task
         self.task_description = self._task.instruction
         self.obs_type = obs_type
         self.object_offsets = object_offsets
         self.sort_distractors = sort_distractors
+        self.fine_offsets = fine_offsets
         self.action_type = action_type
         self.render_mode = render_mode
         self.cameras = tuple(cameras)
@@ -164,7 +171,7 @@ class PandaEnv(gym.Env):
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float32),
         }
         if self.obs_type in ("state", "pixels_state"):
-            dim = len(self._task.state_names(self.object_offsets))
+            dim = len(self._task.state_names(self.object_offsets, fine_offsets=self.fine_offsets))
             spaces["environment_state"] = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
         if self.obs_type in ("pixels_agent_pos", "pixels_state"):
             shape = (self.observation_height, self.observation_width, 3)
@@ -262,7 +269,9 @@ class PandaEnv(gym.Env):
             if self.sort_distractors:
                 state = self._task.distractors_by_position(state)
             if self.object_offsets:
-                state = np.concatenate([state, self._task.offsets(self.model, self.data)])
+                offsets = self._task.offsets(self.model, self.data)
+                fine = [np.tanh(offsets / FINE_OFFSET_SCALE)] if self.fine_offsets else []
+                state = np.concatenate([state, offsets, *fine])
             obs["environment_state"] = state.astype(np.float32)
         if "pixels" in self.observation_space.spaces:
             self._frames = self._render_cameras()

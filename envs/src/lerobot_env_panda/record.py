@@ -2,7 +2,8 @@
 
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
         --root /tmp/panda_stack_cubes [--seed 0 | --seed-list 3,17,42] [--obs-type pixels_agent_pos] \\
-        [--object-offsets] [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] [--push-to-hub]
+        [--object-offsets [--fine-offsets]] [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] \\
+        [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
 ``i`` uses seed ``seed + i``, or the ``i``-th seed of ``--seed-list`` (layouts chosen by hand or by a
@@ -78,6 +79,7 @@ def dataset_features(
     object_offsets: bool = False,
     action_type: str = "joint_pos",
     sort_distractors: bool = False,
+    fine_offsets: bool = False,
 ) -> dict[str, dict]:
     """LeRobotDataset features for a task recorded with ``obs_type`` (and the env's other options)."""
     action_names = list(ACTION_NAMES[action_type])
@@ -86,7 +88,7 @@ def dataset_features(
         "action": {"dtype": "float32", "shape": (len(action_names),), "names": action_names},
     }
     if obs_type in ("state", "pixels_state"):
-        names = list(TASKS[task].state_names(object_offsets, sort_distractors))
+        names = list(TASKS[task].state_names(object_offsets, sort_distractors, fine_offsets))
         features["observation.environment_state"] = {"dtype": "float32", "shape": (len(names),), "names": names}
     if obs_type in ("pixels_agent_pos", "pixels_state"):
         for cam in CAMERAS:
@@ -248,7 +250,14 @@ def reopen(repo_id: str, staging: Path, datasets_cache: Path) -> LeRobotDataset:
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """Record until the dataset holds ``args.episodes`` episodes or a stop is requested."""
     features = dataset_features(
-        args.task, args.obs_type, args.width, args.height, args.object_offsets, args.action_type, args.sort_distractors
+        args.task,
+        args.obs_type,
+        args.width,
+        args.height,
+        args.object_offsets,
+        args.action_type,
+        args.sort_distractors,
+        args.fine_offsets,
     )
     with StopFlag() as stop:
         state = open_dataset(args, features)
@@ -273,6 +282,7 @@ def record_through(
         object_offsets=args.object_offsets,
         action_type=args.action_type,
         sort_distractors=args.sort_distractors,
+        fine_offsets=args.fine_offsets,
     )
     start_count = dataset.meta.total_episodes
     started = time.perf_counter()
@@ -345,6 +355,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="environment_state also holds the moved object's offsets from the grip site and from its goal",
     )
     parser.add_argument(
+        "--fine-offsets",
+        action="store_true",
+        help="with --object-offsets: environment_state also holds tanh(offset / 1 cm) of each offset",
+    )
+    parser.add_argument(
         "--sort-distractors",
         action="store_true",
         help="environment_state lists RingInsertion's green and blue rings and stands by position, not colour",
@@ -368,6 +383,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(f"`--obs-type` {args.obs_type!r} is unknown; choose one of {OBS_TYPES}")
     if args.action_type not in ACTION_TYPES:
         parser.error(f"`--action-type` {args.action_type!r} is unknown; choose one of {ACTION_TYPES}")
+    if args.fine_offsets and not args.object_offsets:
+        parser.error("`--fine-offsets` magnifies the object offsets: it needs `--object-offsets`")
     if args.episodes < 1:
         parser.error(f"`--episodes` ({args.episodes}) must be >= 1")
     if args.seed_list and len(args.seed_list) < args.episodes:

@@ -3,8 +3,9 @@
 A task owns its objects (an MJCF fragment), their randomization on reset, the success
 predicates (named subtasks, judged from the simulator state only) and the layout of the
 ``environment_state`` observation: the object poses and, with ``object_offsets``, the offsets of
-the object it moves from the grip site and from its goal, and with ``sort_distractors`` the objects it
-never moves listed by position instead of by colour. It never touches the robot.
+the object it moves from the grip site and from its goal (with ``fine_offsets`` also those offsets
+magnified near zero), and with ``sort_distractors`` the objects it never moves listed by position
+instead of by colour. It never touches the robot.
 """
 
 from __future__ import annotations
@@ -15,6 +16,12 @@ import mujoco
 import numpy as np
 
 from lerobot_env_panda.scene import FINGER_BODIES, GRIP_SITE
+
+# ``fine_offsets`` = tanh(offset / FINE_OFFSET_SCALE): linear within a few millimetres, saturated beyond a
+# few centimetres. A policy normalizes each input by its spread over the whole workspace (tens of cm),
+# where the 4.5 mm of RingInsertion's clearance is a few hundredths of a unit; this scale makes it a
+# few tenths.
+FINE_OFFSET_SCALE = 0.01  # m
 
 
 class Task(abc.ABC):
@@ -36,10 +43,16 @@ class Task(abc.ABC):
     sorted_env_state_names: tuple[str, ...] = ()  # ``env_state_names`` with every group sorted by x
 
     @classmethod
-    def state_names(cls, object_offsets: bool, sort_distractors: bool = False) -> tuple[str, ...]:
-        """The ``environment_state`` layout, with or without the offsets and the sorted distractors."""
+    def state_names(
+        cls, object_offsets: bool, sort_distractors: bool = False, fine_offsets: bool = False
+    ) -> tuple[str, ...]:
+        """The ``environment_state`` layout, with or without the offsets (fine ones after them) and the
+        sorted distractors."""
+        if fine_offsets and not object_offsets:
+            raise ValueError("`fine_offsets` magnifies the object offsets: it needs `object_offsets`")
         names = cls.sorted_env_state_names if sort_distractors and cls.distractor_groups else cls.env_state_names
-        return names + (cls.offset_names if object_offsets else ())
+        fine = tuple(f"fine_{name}" for name in cls.offset_names) if fine_offsets else ()
+        return names + (cls.offset_names if object_offsets else ()) + fine
 
     def distractors_by_position(self, state: np.ndarray) -> np.ndarray:
         """``state`` (laid out as ``env_state_names``) with each distractor group's objects in x order.
