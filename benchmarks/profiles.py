@@ -405,8 +405,11 @@ PROFILES = {
     # the grip site and from the peg's top. Normalized by their spread over whole episodes, the offsets make
     # the peg's 4.5 mm of clearance a few hundredths of a unit; the fine ones make the last centimetre span
     # most of theirs. Asks whether the input's resolution is what the aim lacks (the fit is 4-6 mm off
-    # sideways over the peg even on training frames).
-    "cpu-4k-ring-fine": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-fine", fine_offsets=True),
+    # sideways over the peg even on training frames). Measured (QIL seeds 1, 2): 8, 8% inserted (40, 32% without;
+    # 1 / 17 and 1 / 13 episodes), ring picked 78, 78% (76, 82); on seed 2's demo layouts 21 of 30 held until the
+    # time limit, most hovering over the peg, and the aim worse (6.0 vs 3.4 mm): the input's resolution is not
+    # what the aim lacks (benchmarks/README). ACT seed 1: 8% (28% without; 3 / 13 episodes), ring picked 84%.
+    "cpu-4k-ring-fine": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-fine", train_seeds=(1, 2), fine_offsets=True),
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each with the green and blue rings and
     # stands redrawn (150 episodes; the red ring's and stand's 30 layouts unchanged): both policies read the
     # distractors as much as the red ring and miss picks the expert makes regardless of them.
