@@ -80,39 +80,35 @@ def test_envconfig_validates_its_fields():
     assert cfg.gym_kwargs["max_episode_steps"] == 300
 
 
-def test_envconfig_object_offsets_reach_the_features_the_env_and_the_recorder():
+@pytest.mark.parametrize(
+    ("task", "options", "dim", "last_name"),
+    [
+        ("RingInsertion-v0", {"object_offsets": True}, 20, "red_ring_from_peg_top_z"),
+        ("StackCubes-v0", {"object_offsets": True, "fine_offsets": True}, 19, "fine_red_cube_from_stacked_z"),
+    ],
+)
+def test_envconfig_offsets_reach_the_features_the_env_and_the_recorder(task, options, dim, last_name):
     from lerobot.envs.factory import make_env
     from lerobot_env_panda.configs import PandaEnvConfig
     from lerobot_env_panda.record import dataset_features
 
-    cfg = PandaEnvConfig(task="RingInsertion-v0", obs_type="state", object_offsets=True)
-    assert cfg.features["environment_state"].shape == (20,)
+    cfg = PandaEnvConfig(task=task, obs_type="state", **options)
+    assert cfg.features["environment_state"].shape == (dim,)
     vec = make_env(cfg, n_envs=1)["panda"][0]
     try:
         obs, _ = vec.reset(seed=[0])
-        assert obs["environment_state"].shape == (1, 20)
+        assert obs["environment_state"].shape == (1, dim)
     finally:
         vec.close()
-    names = dataset_features("RingInsertion-v0", "state", 0, 0, object_offsets=True)["observation.environment_state"]
-    assert names["shape"] == (20,) and names["names"][-1] == "red_ring_from_peg_top_z"
+    names = dataset_features(task, "state", 0, 0, **options)["observation.environment_state"]
+    assert names["shape"] == (dim,) and names["names"][-1] == last_name
     assert PandaEnvConfig(task="RingInsertion-v0", obs_type="state").features["environment_state"].shape == (14,)
 
 
-def test_envconfig_fine_offsets_reach_the_features_the_env_and_the_recorder(capsys):
-    from lerobot.envs.factory import make_env
+def test_fine_offsets_without_the_offsets_are_refused_by_the_envconfig_and_the_recorder(capsys):
     from lerobot_env_panda.configs import PandaEnvConfig
-    from lerobot_env_panda.record import dataset_features, parse_args
+    from lerobot_env_panda.record import parse_args
 
-    cfg = PandaEnvConfig(task="StackCubes-v0", obs_type="state", object_offsets=True, fine_offsets=True)
-    assert cfg.features["environment_state"].shape == (19,)
-    vec = make_env(cfg, n_envs=1)["panda"][0]
-    try:
-        obs, _ = vec.reset(seed=[0])
-        assert obs["environment_state"].shape == (1, 19)
-    finally:
-        vec.close()
-    names = dataset_features("StackCubes-v0", "state", 0, 0, object_offsets=True, fine_offsets=True)
-    assert names["observation.environment_state"]["names"][-1] == "fine_red_cube_from_stacked_z"
     with pytest.raises(ValueError, match="it needs `object_offsets`"):
         PandaEnvConfig(task="StackCubes-v0", obs_type="state", fine_offsets=True)
     with pytest.raises(SystemExit):

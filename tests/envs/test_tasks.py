@@ -166,7 +166,7 @@ def test_fine_offsets_magnify_the_last_centimetre_and_saturate_beyond(make_env):
     _ring_at_peg(env, 0.003, PEG_TOP + 0.02)
     state = env._observation()["environment_state"]
     fine = state[names.index("fine_red_ring_from_peg_top_x") :][:3]
-    # 3 mm sideways reads 0.29 (tanh 0.3), 2 cm above reads 0.96: the clearance spans a third of the range
+    # 3 mm sideways reads 0.29 (tanh 0.3), 2 cm above reads 0.96; the 4.5 mm of clearance would read 0.42
     np.testing.assert_allclose(fine, np.tanh(np.array([0.003, 0.0, 0.02]) / 0.01), atol=1e-5)
     np.testing.assert_allclose(state[20:26], np.tanh(state[14:20] / 0.01), atol=1e-6)
     assert np.abs(state[20:23]).min() > 0.99, "the hand is at home, tens of cm from the ring: saturated"
