@@ -41,6 +41,7 @@ def record_expert_demos(
     perturb_waypoints: bool = False,
     seed_list: tuple[int, ...] = (),
     fine_offsets: bool = False,
+    pauses: bool = True,
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` (or from the seeds `seed_list`) into
     `root` with `lerobot-panda-record`; returns `root`."""
@@ -57,6 +58,8 @@ def record_expert_demos(
         cmd.append("--sort-distractors")
     if perturb_waypoints:
         cmd.append("--perturb-waypoints")
+    if not pauses:
+        cmd.append("--no-pauses")
     cmd += ["--action-type", action_type]
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
     return root

@@ -32,6 +32,7 @@ class Profile:
     action_type: str = "joint_pos"  # the panda env's action space, for recording and eval (`grip_pose`: IK in the env)
     sort_distractors: bool = False  # the panda env's `sort_distractors` observations, for recording, training and eval
     perturb_waypoints: bool = False  # demos by the recorder's perturbed expert (evaluation is unchanged)
+    expert_pauses: bool = True  # False: demos by the expert without its in-place re-aims (`--no-pauses`)
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
     # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
@@ -410,6 +411,14 @@ PROFILES = {
     # time limit, most hovering over the peg, and the aim worse (6.0 vs 3.4 mm): the input's resolution is not
     # what the aim lacks (benchmarks/README). ACT seed 1: 8% (28% without; 3 / 13 episodes), ring picked 84%.
     "cpu-4k-ring-fine": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-fine", train_seeds=(1, 2), fine_offsets=True),
+    # The same demo layouts by the expert without its in-place re-aims over the peg (`align`, `align_low`: 8
+    # near-still steps each, after which the demos' descent starts at a time the observation does not tell).
+    # Asks whether those pauses are what holds the ring above the peg when the policy reacts to what it sees
+    # (replanning every step, or the fine offsets: 21 of 30 held) and so what forces the averaged, drifting
+    # execution.
+    "cpu-4k-ring-nopause": replace(
+        _RING_4K_RELATIVE, name="cpu-4k-ring-nopause", train_seeds=(1, 2), expert_pauses=False
+    ),
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each with the green and blue rings and
     # stands redrawn (150 episodes; the red ring's and stand's 30 layouts unchanged): both policies read the
     # distractors as much as the red ring and miss picks the expert makes regardless of them.

@@ -120,6 +120,7 @@ def _mean_of(dicts: list[dict], key: str) -> float | None:
 def markdown(profile, table: list[dict], machine: dict, missing: list[str], pairs: list[dict] = ()) -> str:
     executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
     data = f"{profile.n_demos} demos" + (" (listed seeds)" if profile.demo_seeds else "")
+    data += "" if profile.expert_pauses else " (the expert without pauses)"
     if profile.recovery_from:
         source, step = profile.recovery_from
         data = f"`{source}`'s training data" if PROFILES[source].recovery_from else data

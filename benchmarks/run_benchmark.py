@@ -48,6 +48,7 @@ def record_demos(profile: Profile, task: str) -> Path:
         profile.perturb_waypoints,
         profile.demo_seeds,
         profile.fine_offsets,
+        profile.expert_pauses,
     )
 
 

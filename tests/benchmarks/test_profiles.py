@@ -61,18 +61,21 @@ def test_fine_offsets_without_the_offsets_are_refused():
         replace(PROFILES["cpu"], fine_offsets=True)
 
 
-def test_a_perturbed_demos_profile_records_with_the_flag_and_evaluates_without(monkeypatch):
+@pytest.mark.parametrize(
+    ("name", "flag"), [("cpu-4k-ring-perturbed", "--perturb-waypoints"), ("cpu-4k-ring-nopause", "--no-pauses")]
+)
+def test_another_expert_profile_records_with_the_flag_and_evaluates_without(monkeypatch, name, flag):
     import measure
     from profiles import PROFILES
     from run_benchmark import env_args, record_demos
 
-    profile = PROFILES["cpu-4k-ring-perturbed"]
+    profile = PROFILES[name]
     assert env_args(profile, "RingInsertion-v0") == env_args(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
     commands = []
     monkeypatch.setattr(measure.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
     record_demos(profile, "RingInsertion-v0")
     record_demos(PROFILES["cpu-4k-ring-relative"], "RingInsertion-v0")
-    assert "--perturb-waypoints" in commands[0] and "--perturb-waypoints" not in commands[1]
+    assert flag in commands[0] and flag not in commands[1]
 
 
 def test_a_listed_seeds_profile_records_exactly_those_seeds(monkeypatch):

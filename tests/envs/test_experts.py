@@ -17,9 +17,9 @@ from tests.envs.helpers import TASK_IDS
 SEEDS = (0, 1, 2, 1000)
 
 
-def rollout(env, seed: int, max_steps: int = 300, misses: np.random.Generator | None = None):
+def rollout(env, seed: int, max_steps: int = 300, misses: np.random.Generator | None = None, pauses: bool = True):
     obs, info = env.reset(seed=seed)
-    expert = make_expert(env, misses=misses)
+    expert = make_expert(env, misses=misses, pauses=pauses)
     actions, openings = [], []
     for _ in range(max_steps):
         action = expert(obs)
@@ -181,9 +181,27 @@ def test_a_perturbed_expert_misses_the_hover_and_still_inserts(make_env, seed):
     assert 0.001 < miss <= 0.03 + 1e-9, f"the hover target is {miss * 1000:.1f} mm off the ring"
 
 
-def test_misses_change_nothing_where_no_phase_has_one(make_env):
-    """StackCubes' phases have no ``miss`` radius: its perturbed expert is the plain one, action for action."""
+def test_misses_and_pauses_change_nothing_where_no_phase_has_one(make_env):
+    """StackCubes' phases have no ``miss`` radius and no ``pause``: its perturbed expert and the one without
+    pauses are the plain one, action for action."""
     env = make_env("StackCubes-v0")
     plain, _, _ = rollout(env, 0)
     perturbed, _, _ = rollout(env, 0, misses=np.random.default_rng(0))
     np.testing.assert_array_equal(perturbed, plain)
+    np.testing.assert_array_equal(rollout(env, 0, pauses=False)[0], plain)
+
+
+@pytest.mark.parametrize("seed", (0, 1000))
+def test_an_expert_without_pauses_skips_the_re_aims_and_still_inserts(make_env, seed):
+    """Without pauses the ring expert leaves out its two in-place re-aims over the peg and nothing else, and
+    its lower and insert moves, which re-aim at their start, still put the ring on the peg."""
+    env = make_env("RingInsertion-v0")
+    env.reset(seed=seed)
+    names = [phase.name for phase in ring_insertion_phases()]
+    kept = [phase.name for phase in make_expert(env, pauses=False).phases]
+    assert kept == [name for name in names if name not in ("align", "align_low")]
+    plain, _, _ = rollout(env, seed)
+    actions, _, info = rollout(env, seed, pauses=False)
+    assert info["is_success"], info["subtasks"]
+    np.testing.assert_array_equal(actions[:96], plain[:96])  # the same pick and carry, up to the first re-aim
+    assert len(actions) < len(plain) - 10, "16 steps of re-aiming are gone"

@@ -290,21 +290,26 @@ def test_root_recorded_with_distractors_by_colour_refuses_them_by_position(tmp_p
     assert sorted(p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()) == before
 
 
-def test_perturbed_demos_keep_the_layouts_and_refuse_a_plain_root(tmp_path):
-    """``--perturb-waypoints`` records the same layout (first observation) with other actions; a root
-    recorded without it is refused untouched rather than mixed with perturbed episodes."""
-    plain, perturbed = tmp_path / "plain", tmp_path / "perturbed"
+@pytest.mark.parametrize(("flag", "key", "stored"), [("--perturb-waypoints", "perturb_waypoints", True), ("--no-pauses", "pauses", False)])
+def test_another_expert_keeps_the_layouts_and_refuses_a_plain_root(tmp_path, flag, key, stored):
+    """``--perturb-waypoints`` and ``--no-pauses`` record the same layout (first observation) with other
+    actions (the perturbed expert's as many, the one without pauses fewer); a root recorded by the plain
+    expert is refused untouched rather than mixed with the other expert's episodes."""
+    plain, other = tmp_path / "plain", tmp_path / "other"
     run_cli(record_args(plain, "RingInsertion-v0", episodes=1))
-    run_cli(record_args(perturbed, "RingInsertion-v0", episodes=1, extra=("--perturb-waypoints",)))
-    a, b = load(plain), load(perturbed)
-    key = "observation.environment_state"
-    np.testing.assert_array_equal(a[0][key].numpy(), b[0][key].numpy())
+    run_cli(record_args(other, "RingInsertion-v0", episodes=1, extra=(flag,)))
+    a, b = load(plain), load(other)
+    key_obs = "observation.environment_state"
+    np.testing.assert_array_equal(a[0][key_obs].numpy(), b[0][key_obs].numpy())
     actions = [np.stack([d[i]["action"].numpy() for i in range(len(d))]) for d in (a, b)]
-    assert actions[0].shape == actions[1].shape and np.abs(actions[0] - actions[1]).max() > 0.01
-    assert json.loads((perturbed / STATE_FILE).read_text())["perturb_waypoints"] is True
+    if flag == "--no-pauses":
+        assert len(actions[1]) < len(actions[0])
+    else:
+        assert actions[0].shape == actions[1].shape and np.abs(actions[0] - actions[1]).max() > 0.01
+    assert json.loads((other / STATE_FILE).read_text())[key] is stored
     before = sorted(p.stat().st_mtime_ns for p in plain.rglob("*") if p.is_file())
-    result = run_cli(record_args(plain, "RingInsertion-v0", 2, extra=("--perturb-waypoints",)), check=False)
-    assert result.returncode == 2 and "perturb_waypoints False (asked True)" in result.stderr
+    result = run_cli(record_args(plain, "RingInsertion-v0", 2, extra=(flag,)), check=False)
+    assert result.returncode == 2 and f"{key} {not stored} (asked {stored})" in result.stderr
     assert sorted(p.stat().st_mtime_ns for p in plain.rglob("*") if p.is_file()) == before
 
 

@@ -3,7 +3,7 @@
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
         --root /tmp/panda_stack_cubes [--seed 0 | --seed-list 3,17,42] [--obs-type pixels_agent_pos] \\
         [--object-offsets [--fine-offsets]] [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] \\
-        [--push-to-hub]
+        [--no-pauses] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
 ``i`` uses seed ``seed + i``, or the ``i``-th seed of ``--seed-list`` (layouts chosen by hand or by a
@@ -14,7 +14,8 @@ Frames hold the observation before the action, the action, and the task's instru
 ``task``; fps is the env's control rate. Camera frames are encoded as videos (LeRobot's
 default codec). ``--perturb-waypoints`` records the perturbed expert (``experts.base``), its
 misses drawn from the attempt's seed (a generator apart from the layout's, so the layouts are those
-of the plain expert).
+of the plain expert). ``--no-pauses`` records the expert without its in-place re-aims (the phases
+marked ``pause``; the layouts are the same too).
 
 Each episode is written by LeRobot into a staging mirror inside the root, finalized there, then
 published into the root by renames and committed (see ``record_commit``), so the root loads
@@ -122,11 +123,14 @@ def play(env: PandaEnv, expert: Callable, obs: dict[str, Any], max_steps: int) -
     return frames, bool(success)
 
 
-def rollout(env: PandaEnv, seed: int, max_steps: int, perturb: bool = False) -> tuple[list[dict[str, Any]], bool]:
-    """One expert episode (perturbed if ``perturb``): its frames and whether it succeeded within ``max_steps``."""
+def rollout(
+    env: PandaEnv, seed: int, max_steps: int, perturb: bool = False, pauses: bool = True
+) -> tuple[list[dict[str, Any]], bool]:
+    """One expert episode (perturbed if ``perturb``, without pause phases unless ``pauses``): its frames and
+    whether it succeeded within ``max_steps``."""
     obs, _ = env.reset(seed=seed)
     misses = np.random.default_rng([seed, MISSES_STREAM]) if perturb else None
-    return play(env, make_expert(env, misses=misses), obs, max_steps)
+    return play(env, make_expert(env, misses=misses, pauses=pauses), obs, max_steps)
 
 
 class StopFlag:
@@ -169,6 +173,7 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
             "next_seed": args.seed_list[0] if args.seed_list else args.seed,
             "discarded": 0,
             "perturb_waypoints": args.perturb_waypoints,
+            "pauses": not args.no_pauses,
             "seed_list": args.seed_list,
         }
         commit(root, state)
@@ -198,6 +203,8 @@ def check_compatible(
     perturbed = state.get("perturb_waypoints", False)  # roots recorded before the flag existed: False
     if perturbed != args.perturb_waypoints:
         problems.append(f"perturb_waypoints {perturbed} (asked {args.perturb_waypoints})")
+    if state.get("pauses", True) != (not args.no_pauses):  # roots recorded before the flag existed: with pauses
+        problems.append(f"pauses {state.get('pauses', True)} (asked {not args.no_pauses})")
     if state.get("seed_list") != args.seed_list:  # roots recorded before the option existed: None
         problems.append(f"seed_list {state.get('seed_list')} (asked {args.seed_list})")
     if info.get("fps") != CONTROL_HZ:
@@ -293,7 +300,7 @@ def record_through(
                 seed = state["next_seed"]
                 if seed is None:  # `--seed-list` used up
                     break
-                frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints)
+                frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints, not args.no_pauses)
                 if stop.requested:
                     break
                 if not success:
@@ -373,6 +380,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--perturb-waypoints",
         action="store_true",
         help="the expert misses some waypoints by a few cm at random and corrects, so the demos show corrections",
+    )
+    parser.add_argument(
+        "--no-pauses",
+        action="store_true",
+        help="the expert skips its in-place re-aims (RingInsertion's align phases); the next move re-aims instead",
     )
     parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
     parser.add_argument("--push-to-hub", action="store_true", help="push the dataset to the Hub at the end")

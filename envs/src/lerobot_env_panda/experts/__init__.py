@@ -1,7 +1,8 @@
 """Scripted experts that solve each task from privileged simulator state.
 
 ``make_expert(env)`` right after ``env.reset(seed=...)`` returns ``expert(obs) -> action``;
-``make_expert(env, misses=rng)`` the perturbed expert (see ``experts.base``).
+``make_expert(env, misses=rng)`` the perturbed expert, ``make_expert(env, pauses=False)`` the one
+without its in-place re-aims (see ``experts.base``).
 """
 
 from __future__ import annotations
@@ -24,13 +25,14 @@ PHASES: dict[str, Callable[[], list[Phase]]] = {
 }
 
 
-def make_expert(env: gym.Env, misses: np.random.Generator | None = None) -> WaypointExpert:
+def make_expert(env: gym.Env, misses: np.random.Generator | None = None, pauses: bool = True) -> WaypointExpert:
     """Expert for ``env`` (a ``PandaEnv``, possibly wrapped) in the state it was just reset to; with
-    ``misses``, perturbed: it misses the waypoints its task's phases give a ``miss`` radius."""
+    ``misses``, perturbed: it misses the waypoints its task's phases give a ``miss`` radius; with
+    ``pauses=False``, it skips the phases marked ``pause``."""
     base = env.unwrapped
     if not isinstance(base, PandaEnv):
         raise TypeError(f"`env` must be a lerobot_env_panda PandaEnv, found {type(base).__name__}")
-    return WaypointExpert(base, PHASES[base.task](), misses=misses)
+    return WaypointExpert(base, PHASES[base.task](), misses=misses, pauses=pauses)
 
 
 __all__ = ["PHASES", "WaypointExpert", "make_expert"]

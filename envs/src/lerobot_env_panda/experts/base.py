@@ -11,6 +11,11 @@ A perturbed expert (built with a random generator) misses the end pose of each p
 ``miss`` radius by a random horizontal offset, uniform in that disc; the next phase's target is
 computed afresh, so the demos show the correction from off the nominal path that a policy needs
 when it arrives there itself (the idea of noise-injected demos, DART, kept out of the contacts).
+
+A phase marked ``pause`` only re-aims in place before the next move; an expert built with
+``pauses=False`` leaves those phases out. The next move re-aims at its own start, so that expert
+still corrects, without the near-still frames after which the demos' next move starts at a time
+the observation does not tell.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ class Phase:
     target: Target
     gripper: float  # command at the end of the phase: 1 open, 0 closed
     miss: float = 0.0  # radius (m) of a perturbed expert's random horizontal miss of this phase's end pose
+    pause: bool = False  # only re-aims in place before the next move: an expert without pauses skips it
 
 
 def hold(state: dict[str, np.ndarray], start: Pose) -> Pose:
@@ -88,7 +94,7 @@ class WaypointExpert:
     After the last phase it keeps sending the final action. To take over an episode part way (from
     a policy, say), pass the gripper command in force: the opening it would otherwise be read from
     says "open" while the fingers pinch a wide object. With ``misses`` (a generator) it is the
-    perturbed expert of the module docstring.
+    perturbed expert of the module docstring; with ``pauses=False`` it skips the ``pause`` phases.
     """
 
     def __init__(
@@ -97,9 +103,10 @@ class WaypointExpert:
         phases: list[Phase],
         gripper: float | None = None,
         misses: np.random.Generator | None = None,
+        pauses: bool = True,
     ) -> None:
         self.env = env
-        self.phases = phases
+        self.phases = phases if pauses else [phase for phase in phases if not phase.pause]
         self.misses = misses
         self.ik = ArmIK(env.model, rest_qpos=HOME_QPOS)
         self.q = env.agent_pos()[:7].astype(float)

@@ -9,6 +9,10 @@ the carry point over the peg by up to 3 cm and the low point above the peg by up
 corrects in the next phase (descend, align, align_low), about the errors a policy trained on 30
 demos makes there; it still succeeds on the 30 demo layouts (seeds 0-29: none discarded when
 benchmarks profile `cpu-4k-ring-perturbed` recorded them).
+
+Without pauses (``make_expert(env, pauses=False)``) it skips ``align`` and ``align_low``, the 8-step
+re-aims in place over the peg: ``lower`` and ``insert`` re-aim at their start anyway (it then
+succeeds on seeds 0-29 and 100000-100019 alike, in 16 fewer steps).
 """
 
 from __future__ import annotations
@@ -63,9 +67,9 @@ def ring_insertion_phases() -> list[Phase]:
         Phase("close", 8, hold, gripper=0.0),
         Phase("lift", 15, _lift, gripper=0.0),
         Phase("carry", 28, _over_peg(None), gripper=0.0, miss=0.03),
-        Phase("align", 8, _over_peg(None), gripper=0.0),
+        Phase("align", 8, _over_peg(None), gripper=0.0, pause=True),
         Phase("lower", 14, _over_peg(NEAR_RING_Z), gripper=0.0, miss=0.015),
-        Phase("align_low", 8, _over_peg(NEAR_RING_Z), gripper=0.0),
+        Phase("align_low", 8, _over_peg(NEAR_RING_Z), gripper=0.0, pause=True),
         Phase("insert", 10, _over_peg(RELEASE_RING_Z), gripper=0.0),
         Phase("settle_low", 4, hold, gripper=0.0),
         Phase("release", 6, hold, gripper=1.0),
