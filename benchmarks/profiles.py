@@ -415,9 +415,11 @@ PROFILES = {
     # near-still steps each, after which the demos' descent starts at a time the observation does not tell).
     # Asks whether those pauses are what holds the ring above the peg when the policy reacts to what it sees
     # (replanning every step, or the fine offsets: 21 of 30 held) and so what forces the averaged, drifting
-    # execution.
+    # execution. Measured (QIL seed 2, benchmarks/README): replanning, 4 rings hover at carry height instead
+    # of 17 of 30 and 26 are lowered instead of 13, but none is inserted (1 with the pauses); averaged, 26%
+    # inserted (32% with the pauses; 5 / 8 episodes), ring picked 76% (82). ACT seed 2: 28% (26), picked 82% (76).
     "cpu-4k-ring-nopause": replace(
-        _RING_4K_RELATIVE, name="cpu-4k-ring-nopause", train_seeds=(1, 2), expert_pauses=False
+        _RING_4K_RELATIVE, name="cpu-4k-ring-nopause", train_seeds=(2,), expert_pauses=False
     ),
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each with the green and blue rings and
     # stands redrawn (150 episodes; the red ring's and stand's 30 layouts unchanged): both policies read the

@@ -290,7 +290,9 @@ def test_root_recorded_with_distractors_by_colour_refuses_them_by_position(tmp_p
     assert sorted(p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()) == before
 
 
-@pytest.mark.parametrize(("flag", "key", "stored"), [("--perturb-waypoints", "perturb_waypoints", True), ("--no-pauses", "pauses", False)])
+@pytest.mark.parametrize(
+    ("flag", "key", "stored"), [("--perturb-waypoints", "perturb_waypoints", True), ("--no-pauses", "pauses", False)]
+)
 def test_another_expert_keeps_the_layouts_and_refuses_a_plain_root(tmp_path, flag, key, stored):
     """``--perturb-waypoints`` and ``--no-pauses`` record the same layout (first observation) with other
     actions (the perturbed expert's as many, the one without pauses fewer); a root recorded by the plain

@@ -11,8 +11,8 @@ demos makes there; it still succeeds on the 30 demo layouts (seeds 0-29: none di
 benchmarks profile `cpu-4k-ring-perturbed` recorded them).
 
 Without pauses (``make_expert(env, pauses=False)``) it skips ``align`` and ``align_low``, the 8-step
-re-aims in place over the peg: ``lower`` and ``insert`` re-aim at their start anyway (it then
-succeeds on seeds 0-29 and 100000-100019 alike, in 16 fewer steps).
+re-aims in place over the peg: ``lower`` and ``insert`` re-aim at their start anyway (it still
+succeeds on seeds 0-29 and 100000-100019, in 16 fewer steps).
 """
 
 from __future__ import annotations
