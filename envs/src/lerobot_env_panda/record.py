@@ -173,7 +173,7 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
             "next_seed": args.seed_list[0] if args.seed_list else args.seed,
             "discarded": 0,
             "perturb_waypoints": args.perturb_waypoints,
-            "pauses": not args.no_pauses,
+            "pauses": args.pauses,
             "seed_list": args.seed_list,
         }
         commit(root, state)
@@ -200,13 +200,10 @@ def check_compatible(
     problems = []
     if state.get("task") != args.task:
         problems.append(f"task {state.get('task')!r} (asked {args.task!r})")
-    perturbed = state.get("perturb_waypoints", False)  # roots recorded before the flag existed: False
-    if perturbed != args.perturb_waypoints:
-        problems.append(f"perturb_waypoints {perturbed} (asked {args.perturb_waypoints})")
-    if state.get("pauses", True) != (not args.no_pauses):  # roots recorded before the flag existed: with pauses
-        problems.append(f"pauses {state.get('pauses', True)} (asked {not args.no_pauses})")
-    if state.get("seed_list") != args.seed_list:  # roots recorded before the option existed: None
-        problems.append(f"seed_list {state.get('seed_list')} (asked {args.seed_list})")
+    # the expert and the layouts' seeds, each with what a root recorded before its option existed holds
+    for key, default in (("perturb_waypoints", False), ("pauses", True), ("seed_list", None)):
+        if (recorded := state.get(key, default)) != (asked := getattr(args, key)):
+            problems.append(f"{key} {recorded} (asked {asked})")
     if info.get("fps") != CONTROL_HZ:
         problems.append(f"fps {info.get('fps')} (env runs at {CONTROL_HZ})")
     stored = {k: (v["dtype"], list(v["shape"])) for k, v in info["features"].items() if k in features}
@@ -300,7 +297,7 @@ def record_through(
                 seed = state["next_seed"]
                 if seed is None:  # `--seed-list` used up
                     break
-                frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints, not args.no_pauses)
+                frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints, args.pauses)
                 if stop.requested:
                     break
                 if not success:
@@ -383,7 +380,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--no-pauses",
-        action="store_true",
+        dest="pauses",
+        action="store_false",
         help="the expert skips its in-place re-aims (RingInsertion's align phases); the next move re-aims instead",
     )
     parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
