@@ -48,6 +48,9 @@ class Profile:
     # train on the demos plus this many copies of each one's placing segment (placing_copies.py): the
     # frames from the carried object's arrival near its target's axis to the end, sampled more often
     placing_copies: int = 0
+    # train on the demos plus this many copies of each moved to a new layout of RingInsertion's red ring and
+    # stand (warp_copies.py): the expert's motion carried to layouts the 30 demos leave out, by FK and IK
+    warp_copies: int = 0
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -68,6 +71,19 @@ class Profile:
         if self.demo_repeats != 1 and (self.recovery_from is None or self.demo_repeats < 2):
             raise ValueError(
                 f"profile {self.name!r}: `demo_repeats` repeats a recovery profile's demos, 2 or more times"
+            )
+        if self.warp_copies and (
+            self.tasks != ("RingInsertion-v0",)
+            or self.recovery_from
+            or self.distractor_copies
+            or self.placing_copies
+            or self.sort_distractors
+            or self.fine_offsets
+            or self.obs_type != "state"
+        ):
+            raise ValueError(
+                f"profile {self.name!r}: `warp_copies` moves RingInsertion state demos listed by colour, "
+                "without fine offsets, recoveries or other copies"
             )
         if self.placing_copies and (self.recovery_from or self.distractor_copies or self.obs_type != "state"):
             raise ValueError(
@@ -445,6 +461,10 @@ PROFILES = {
     # there is 4-6 mm off sideways on the training frames themselves, so is the placement under-sampled?
     # Measured (QIL seeds 1, 2): inserted 24, 14% (40, 32 without; p 0.009 pooled), ring picked 76, 76%.
     # ACT seed 1: inserted 20% (28 without), ring picked 80% (76).
+    # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each moved to a new layout of the red ring
+    # (place and yaw) and the red stand (150 episodes; distractors as recorded): the pick fails and the aim
+    # drifts where the 30 layouts leave gaps, and the expert's motion follows the two red objects alone.
+    "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(2,), warp_copies=4),
     "cpu-4k-ring-placing": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-placing", train_seeds=(1, 2), placing_copies=4),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts

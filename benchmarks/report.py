@@ -121,6 +121,12 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
     executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
     data = f"{profile.n_demos} demos" + (" (listed seeds)" if profile.demo_seeds else "")
     data += "" if profile.expert_pauses else " (the expert without pauses)"
+    for n, what in (
+        (profile.distractor_copies, "each with the distractors redrawn"),
+        (profile.placing_copies, "each one's placing segment"),
+        (profile.warp_copies, "each moved to a new layout of the red ring and stand"),
+    ):
+        data += f" + {n} copies of {what}" if n else ""
     if profile.recovery_from:
         source, step = profile.recovery_from
         data = f"`{source}`'s training data" if PROFILES[source].recovery_from else data

@@ -56,14 +56,16 @@ def made_beside(demos: Path, suffix: str, make) -> Path:
     """The dataset `make(demos, out)` writes at `out`, `demos`' sibling named with `suffix`; made once."""
     out = demos.with_name(demos.name + suffix)
     if not out.exists():
-        make(demos, out)
+        stats = make(demos, out)
+        if stats:
+            print(f"{out.name}: {stats}")
     return out
 
 
 def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
     (on top of the source profile's own training data, so recovery profiles chain DAgger iterations), or
-    copies of the demos with the distractors redrawn, or of their placing segments."""
+    copies of the demos with the distractors redrawn, of their placing segments, or moved to new layouts."""
     if profile.placing_copies:
         from placing_copies import write_placing_copies
 
@@ -74,6 +76,11 @@ def training_data(profile: Profile, task: str) -> Path:
 
         make = partial(write_copies, copies=profile.distractor_copies, rows=profile.redrawn_rows)
         return made_beside(record_demos(profile, task), f"_copies{profile.distractor_copies}", make)
+    if profile.warp_copies:
+        from warp_copies import write_warp_copies
+
+        make = partial(write_warp_copies, copies=profile.warp_copies)
+        return made_beside(record_demos(profile, task), f"_warp{profile.warp_copies}", make)
     if profile.recovery_from is None:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]

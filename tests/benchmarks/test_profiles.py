@@ -131,26 +131,47 @@ def test_every_profile_pools_and_shares_only_runs_of_its_own_settings():
     }
 
 
-def test_a_placing_copies_profile_trains_on_copies_made_once_beside_its_demos(monkeypatch, tmp_path):
+@pytest.mark.parametrize(
+    ("module", "writer", "profile_name", "suffix", "task_arg", "clash"),
+    [
+        ("placing_copies", "write_placing_copies", "cpu-4k-ring-placing", "_placing4", True, "distractor_copies"),
+        ("warp_copies", "write_warp_copies", "cpu-4k-ring-warp", "_warp4", False, "placing_copies"),
+    ],
+)
+def test_a_copies_profile_trains_on_copies_made_once_beside_its_demos(
+    monkeypatch, tmp_path, module, writer, profile_name, suffix, task_arg, clash
+):
+    import importlib
     from dataclasses import replace
 
-    import placing_copies
     import run_benchmark
     from profiles import PROFILES
 
     written = []
     monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
     monkeypatch.setattr(
-        placing_copies, "write_placing_copies", lambda *args, **kwargs: written.append((*args, *kwargs.values()))
+        importlib.import_module(module), writer, lambda *args, **kwargs: written.append((*args, *kwargs.values()))
     )
-    profile = PROFILES["cpu-4k-ring-placing"]
-    assert run_benchmark.training_data(profile, "RingInsertion-v0") == tmp_path / "ring_placing4"
-    assert written == [("RingInsertion-v0", tmp_path / "ring", tmp_path / "ring_placing4", 4)]
-    (tmp_path / "ring_placing4").mkdir()
+    profile = PROFILES[profile_name]
+    assert run_benchmark.training_data(profile, "RingInsertion-v0") == tmp_path / f"ring{suffix}"
+    task = ("RingInsertion-v0",) if task_arg else ()
+    assert written == [(*task, tmp_path / "ring", tmp_path / f"ring{suffix}", 4)]
+    (tmp_path / f"ring{suffix}").mkdir()
     run_benchmark.training_data(profile, "RingInsertion-v0")
     assert len(written) == 1  # made once
-    with pytest.raises(ValueError, match="`placing_copies` copies state demos"):
-        replace(profile, distractor_copies=4)
+    with pytest.raises(ValueError, match=f"`{module}` (copies|moves)"):
+        replace(profile, **{clash: 4})
+
+
+def test_warp_copies_are_refused_for_another_task_or_fine_offsets():
+    from dataclasses import replace
+
+    from profiles import PROFILES
+
+    profile = PROFILES["cpu-4k-ring-warp"]
+    for change in ({"tasks": ("StackCubes-v0",)}, {"fine_offsets": True}, {"sort_distractors": True}):
+        with pytest.raises(ValueError, match="`warp_copies` moves RingInsertion state demos"):
+            replace(profile, **change)
 
 
 def test_a_recovery_profile_with_demo_repeats_joins_the_recoveries_to_the_repeated_demos(monkeypatch, tmp_path):

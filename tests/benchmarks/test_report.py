@@ -227,3 +227,18 @@ def test_qil_is_paired_with_act_on_the_same_seed_and_episodes():
     qil["eval"]["prior"]["first_seed"], act["eval"]["default"]["first_seed"] = 1000, 2000
     with pytest.raises(ValueError, match="different env seeds"):
         report.versus_act([act, qil])
+
+
+@pytest.mark.parametrize(
+    ("profile", "data"),
+    [
+        ("cpu-4k-ring-relative", "30 demos, "),
+        ("cpu-4k-ring-copies", "30 demos + 4 copies of each with the distractors redrawn, "),
+        ("cpu-4k-ring-placing", "30 demos + 4 copies of each one's placing segment, "),
+        ("cpu-4k-ring-warp", "30 demos + 4 copies of each moved to a new layout of the red ring and stand, "),
+    ],
+)
+def test_the_report_heading_names_what_the_profile_trains_on(profile, data):
+    report = import_module("report")
+    heading = report.markdown(report.PROFILES[profile], [], _MACHINE, []).splitlines()[0]
+    assert f"observations, {data}4000 steps" in heading
