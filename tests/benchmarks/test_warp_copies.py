@@ -7,6 +7,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from tests.benchmarks.conftest import RING_SEED, write_ring_demos
 
+
 def names() -> list[str]:
     from lerobot_env_panda.tasks.ring_insertion import RingInsertion
 
@@ -51,7 +52,8 @@ def warp():
 
 def grip_mm(warp, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Per frame, how far apart (mm) the grip site is at the arm joints of `a` and of `b` (frames, 8)."""
-    return np.array([1000 * np.linalg.norm(warp.ik.site_pose(x[:7])[0] - warp.ik.site_pose(y[:7])[0]) for x, y in zip(a, b)])
+    site = [np.array([warp.ik.site_pose(q[:7])[0] for q in joints]) for joints in (a, b)]
+    return 1000 * np.linalg.norm(site[0] - site[1], axis=1)
 
 
 def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert_frames, warp):
