@@ -1,6 +1,5 @@
 """warp_copies.py: a demo moved to another layout against the expert's own demo there, and what the copies write."""
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
@@ -18,31 +17,6 @@ def as_episode(frames: list[dict]) -> dict[str, np.ndarray]:
     return {k: np.array([f[k] for f in frames], dtype=np.float32) for k in (OBS_STATE, ACTION, OBS_ENV_STATE)}
 
 
-def expert_on_moved_layout(seed: int, move) -> list[dict]:
-    """The expert's frames on layout `seed` with the red ring and stand moved by `move` before the first step."""
-    from lerobot_env_panda.record import rollout
-    from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat
-
-    env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state", object_offsets=True)
-    task = env.unwrapped.task_spec
-    randomize = type(task).randomize.__get__(task)
-
-    def moved(model, data, rng):
-        randomize(model, data, rng)
-        adr = model.joint("ring_red").qposadr[0]
-        data.qpos[adr : adr + 2] += move.ring
-        data.qpos[adr + 3 : adr + 7] = yaw_quat(quat_yaw(data.qpos[adr + 3 : adr + 7]) + move.yaw)
-        model.body_pos[model.body("stand_red").id][:2] += move.stand
-
-    task.randomize = moved
-    try:
-        frames, success = rollout(env.unwrapped, seed, 400)
-    finally:
-        env.close()
-    assert success
-    return frames
-
-
 @pytest.fixture(scope="module")
 def warp():
     from warp_copies import Warp
@@ -50,17 +24,12 @@ def warp():
     return Warp(names())
 
 
-def grip_mm(warp, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per frame, how far apart (mm) the grip site is at the arm joints of `a` and of `b` (frames, 8)."""
-    site = [np.array([warp.ik.site_pose(q[:7])[0] for q in joints]) for joints in (a, b)]
-    return 1000 * np.linalg.norm(site[0] - site[1], axis=1)
-
-
 def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert_frames, warp):
+    from warp_check import expert_demo, grip_mm
     from warp_copies import Move
 
     move = Move(ring=np.array([0.01, -0.008]), yaw=float(np.deg2rad(6)), stand=np.array([-0.012, 0.01]))
-    demo, there = as_episode(ring_expert_frames), as_episode(expert_on_moved_layout(RING_SEED, move))
+    demo, there = as_episode(ring_expert_frames), expert_demo(RING_SEED, move)
     copy, miss = warp(demo, move)
     assert miss < 1e-4 and len(there[ACTION]) == len(demo[ACTION])  # the expert's phases last as long anywhere
     # the joint targets put the hand where the expert's put it, frame by frame, where the demo's are 1 cm off
