@@ -63,7 +63,8 @@ def cached_evaluations(
         profile = PROFILES.get(result.parts[-4])
         if profile is None or profile.demo_layouts != demos:
             continue
-        if profile.perturb_waypoints or "--new-layouts" in " ".join(profile.recovery_args):
+        # runs that trained on other layouts too (DAgger's new layouts, demos moved to new layouts) are left out
+        if profile.perturb_waypoints or profile.warp_copies or "--new-layouts" in " ".join(profile.recovery_args):
             continue
         run = json.loads(result.read_text())
         evals = run.get("eval", {})

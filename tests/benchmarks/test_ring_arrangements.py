@@ -23,6 +23,7 @@ def test_copied_trainings_count_once_and_other_experts_demos_not_at_all(tmp_path
     write_run(tmp_path, "cpu-kl10", "qil_seed1", {"wall_s": 1.0}, [0, 2])  # the same training, copied
     write_run(tmp_path, "cpu-4k", "act_seed1", {"wall_s": 2.0}, [2, 0])
     write_run(tmp_path, "cpu-4k-ring-perturbed", "qil_seed1", {"wall_s": 3.0}, [0, 0])
+    write_run(tmp_path, "cpu-4k-ring-warp", "qil_seed1", {"wall_s": 3.5}, [0, 0])  # trained on moved layouts too
     write_run(tmp_path, "cpu-4k-ring-sorted", "qil_seed1", {"wall_s": 4.0}, [2, 2])
     write_run(tmp_path, "cpu-100demos-ring", "qil_seed1", {"wall_s": 5.0}, [1, 2])
     write_run(tmp_path, "cpu-4k-ring-corner", "qil_seed1", {"wall_s": 6.0}, [0, 1])  # demo seeds 1171-1200
