@@ -62,6 +62,15 @@ def grip_mm(warp: Warp, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 1000 * np.linalg.norm(site[0] - site[1], axis=1)
 
 
+def yaw_off_deg(warp: Warp, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per frame, how far apart (deg, wrapped) the hand's yaw is at the arm joints of `a` and of `b`."""
+    yaws = [
+        np.array([np.arctan2(rot[1, 0], rot[0, 0]) for rot in (warp.ik.site_pose(q[:7])[1] for q in joints)])
+        for joints in (a, b)
+    ]
+    return np.abs(np.rad2deg((yaws[0] - yaws[1] + np.pi) % (2 * np.pi) - np.pi))
+
+
 def check(layouts: int, moves: int, seed: int = 0) -> dict:
     """The per-frame grip errors of every moved demo, and the expert failures on moved layouts."""
     from lerobot_env_panda.tasks.ring_insertion import RingInsertion
@@ -85,7 +94,11 @@ def check(layouts: int, moves: int, seed: int = 0) -> dict:
                 "yaw_deg": float(np.rad2deg(move.yaw)),
                 "stand_move_mm": 1000 * float(np.linalg.norm(move.stand)),
             }
-            pairs.append({"seed": layout, **sizes, "moved": errors, "unmoved": unmoved})
+            turns = {
+                which: yaw_off_deg(warp, e[ACTION], there[ACTION]).tolist()
+                for which, e in (("moved", copy), ("unmoved", demo))
+            }
+            pairs.append({"seed": layout, **sizes, "moved": errors, "unmoved": unmoved, "yaw_off_deg": turns})
     return {"layouts": layouts, "moves": moves, "expert_failed_or_other_length": failed, "pairs": pairs}
 
 
@@ -93,11 +106,16 @@ def summary(result: dict) -> dict:
     def stats(values: list[float]) -> dict:
         return {q: float(np.percentile(values, p)) for q, p in (("median", 50), ("p95", 95), ("max", 100))}
 
-    return {
-        f"{which}, {KEYS[k]}": stats([v for pair in result["pairs"] for v in pair[which][k]])
+    rows = {
+        f"{which}, {KEYS[k]}, mm": stats([v for pair in result["pairs"] for v in pair[which][k]])
         for k in KEYS
         for which in ("moved", "unmoved")
     }
+    for which in ("moved", "unmoved"):
+        rows[f"{which}, joint targets' hand yaw, deg"] = stats(
+            [v for p in result["pairs"] for v in p["yaw_off_deg"][which]]
+        )
+    return rows
 
 
 def write(result: dict) -> None:
@@ -110,7 +128,7 @@ def write(result: dict) -> None:
         f"{len(result['pairs'])} moved demos: demo seeds 0-{result['layouts'] - 1}, {result['moves']} drawn "
         f"layouts each (`python benchmarks/warp_check.py --layouts {result['layouts']} --moves {result['moves']}`); "
         f"the expert failed or took another length on {result['expert_failed_or_other_length']}. "
-        "Grip-site distance from the expert's, per frame, mm.",
+        "Per frame, the grip site's distance from the expert's (mm) and the hand's yaw off the expert's (deg).",
         "",
         "| frames of | median | p95 | max |",
         "|---|---|---|---|",

@@ -25,7 +25,7 @@ def warp():
 
 
 def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert_frames, warp):
-    from warp_check import expert_demo, grip_mm
+    from warp_check import expert_demo, grip_mm, yaw_off_deg
     from warp_copies import Move
 
     move = Move(ring=np.array([0.01, -0.008]), yaw=float(np.deg2rad(6)), stand=np.array([-0.012, 0.01]))
@@ -35,6 +35,8 @@ def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert
     # the joint targets put the hand where the expert's put it, frame by frame, where the demo's are 1 cm off
     assert grip_mm(warp, copy[ACTION], there[ACTION]).max() < 1.5
     assert np.median(grip_mm(warp, demo[ACTION], there[ACTION])) > 10
+    assert yaw_off_deg(warp, copy[ACTION], there[ACTION]).max() < 0.5  # and turn the hand with the ring
+    assert yaw_off_deg(warp, demo[ACTION], there[ACTION])[60] == pytest.approx(6, abs=0.5)  # at the pinch
     # the recorded joints too, but for the arm's lag in the fast moves (kept as recorded, not simulated)
     state_mm = grip_mm(warp, copy[OBS_STATE], there[OBS_STATE])
     assert np.median(state_mm) < 1.0 and np.mean(state_mm < 2) > 0.6
