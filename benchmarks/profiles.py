@@ -465,11 +465,6 @@ PROFILES = {
     # (place and yaw) and the red stand (150 episodes; distractors as recorded): the pick fails and the aim
     # drifts where the 30 layouts leave gaps, and the expert's motion follows the two red objects alone.
     "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
-    # The same at 12000 steps (`cpu-ring-relative` with the copies): five times the frames are 12 passes over
-    # the data at 4000 steps, against 58 over the demos alone; is the insertion short of training on them?
-    "cpu-ring-warp": replace(
-        _CPU, name="cpu-ring-warp", tasks=("RingInsertion-v0",), train_seeds=(2,), object_offsets=True, warp_copies=4
-    ),
     "cpu-4k-ring-placing": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-placing", train_seeds=(1, 2), placing_copies=4),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
