@@ -461,13 +461,13 @@ PROFILES = {
     # there is 4-6 mm off sideways on the training frames themselves, so is the placement under-sampled?
     # Measured (QIL seeds 1, 2): inserted 24, 14% (40, 32 without; p 0.009 pooled), ring picked 76, 76%.
     # ACT seed 1: inserted 20% (28 without), ring picked 80% (76).
+    "cpu-4k-ring-placing": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-placing", train_seeds=(1, 2), placing_copies=4),
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each moved to a new layout of the red ring
     # (place and yaw) and the red stand (150 episodes; distractors as recorded): the pick fails and the aim
     # drifts where the 30 layouts leave gaps, and the expert's motion follows the two red objects alone.
     # Measured (seed 2): ring picked QIL 90% (82 without), ACT 92% (76); inserted QIL 30% (32), ACT 42% (26)
     # (benchmarks/README).
     "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
-    "cpu-4k-ring-placing": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-placing", train_seeds=(1, 2), placing_copies=4),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
     # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), ACT 4% (28%;
