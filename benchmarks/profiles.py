@@ -465,8 +465,8 @@ PROFILES = {
     # `cpu-4k-ring-relative` trained on its 30 demos and 4 copies of each moved to a new layout of the red ring
     # (place and yaw) and the red stand (150 episodes; distractors as recorded): the pick fails and the aim
     # drifts where the 30 layouts leave gaps, and the expert's motion follows the two red objects alone.
-    # Measured (seed 2): ring picked QIL 90% (82 without), ACT 92% (76); inserted QIL 30% (32), ACT 42% (26)
-    # (benchmarks/README).
+    # Measured (seeds 1, 2): ring picked QIL 100, 90% (76, 82 without), ACT 96, 92% (76, 76); inserted QIL 50,
+    # 30% (40, 32), ACT 30, 42% (28, 26) (benchmarks/README).
     "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
