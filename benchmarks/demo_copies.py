@@ -4,6 +4,7 @@ The copy-making scripts (`distractor_copies.py`, `placing_copies.py`) share this
 episodes hold, not how a LeRobotDataset is read or written.
 """
 
+import argparse
 import shutil
 from collections.abc import Iterable
 from pathlib import Path
@@ -16,6 +17,24 @@ from lerobot.utils.import_utils import register_third_party_plugins
 register_third_party_plugins()
 from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
 from lerobot_env_panda.record import ROBOT_TYPE  # noqa: E402
+
+
+def copies_parser(doc: str, demos_help: str, copies_help: str) -> argparse.ArgumentParser:
+    """The copy scripts' shared arguments: `--demos`, `--out` (a root that must not exist, refused by
+    `parse_copies_args`) and `--copies`."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--demos", type=Path, required=True, help=demos_help)
+    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
+    parser.add_argument("--copies", type=int, default=4, help=copies_help)
+    return parser
+
+
+def parse_copies_args(parser: argparse.ArgumentParser) -> argparse.Namespace:
+    """The parsed arguments; an existing `--out` is refused before any work, so no dataset is overwritten."""
+    args = parser.parse_args()
+    if args.out.exists():
+        raise SystemExit(f"{args.out} exists: not overwritten")
+    return args
 
 
 def read_episodes(demos: Path) -> tuple[LeRobotDataset, list[str], list[dict[str, np.ndarray]]]:

@@ -14,11 +14,10 @@ by the arm) is kept as an offset from its new place.
     python benchmarks/distractor_copies.py --demos <30-demo root> --out <root> --copies 4
 """
 
-import argparse
 from pathlib import Path
 
 import numpy as np
-from demo_copies import read_episodes, write_episodes
+from demo_copies import copies_parser, parse_copies_args, read_episodes, write_episodes
 from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot_env_panda.tasks.ring_insertion import (
     JITTER,
@@ -87,15 +86,12 @@ def write_copies(demos: Path, out: Path, copies: int, seed: int = 0, rows: tuple
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--demos", type=Path, required=True, help="root of a RingInsertion state dataset")
-    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
-    parser.add_argument("--copies", type=int, default=4, help="redrawn copies of each demo, beside the demo itself")
+    parser = copies_parser(
+        __doc__, "root of a RingInsertion state dataset", "redrawn copies of each demo, beside the demo itself"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the redrawn layouts")
     parser.add_argument("--rows", nargs="+", default=list(ROWS), help=f"the rows redrawn, of {list(ROWS)}")
-    args = parser.parse_args()
-    if args.out.exists():
-        raise SystemExit(f"{args.out} exists: not overwritten")
+    args = parse_copies_args(parser)
     print(write_copies(args.demos, args.out, args.copies, args.seed, tuple(args.rows)))
 
 

@@ -10,11 +10,10 @@ demos plus such copies samples the placement more often without changing any lab
     python benchmarks/placing_copies.py --task RingInsertion-v0 --demos <demos root> --out <root> --copies 4
 """
 
-import argparse
 from pathlib import Path
 
 import numpy as np
-from demo_copies import read_episodes, write_episodes
+from demo_copies import copies_parser, parse_copies_args, read_episodes, write_episodes
 from fit_error import PLACING, placing_mask
 from lerobot.utils.constants import OBS_ENV_STATE
 from tqdm import tqdm
@@ -47,14 +46,11 @@ def write_placing_copies(task: str, demos: Path, out: Path, copies: int) -> dict
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = copies_parser(
+        __doc__, "root of a state demos dataset of that task", "copies of each demo's placing segment"
+    )
     parser.add_argument("--task", required=True, help=f"the demos' task, of {list(PLACING)}")
-    parser.add_argument("--demos", type=Path, required=True, help="root of a state demos dataset of that task")
-    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
-    parser.add_argument("--copies", type=int, default=4, help="copies of each demo's placing segment")
-    args = parser.parse_args()
-    if args.out.exists():
-        raise SystemExit(f"{args.out} exists: not overwritten")
+    args = parse_copies_args(parser)
     print(write_placing_copies(args.task, args.demos, args.out, args.copies))
 
 

@@ -21,13 +21,12 @@ as recorded rather than simulated, so a copy approximates the demo the expert wo
     python benchmarks/warp_copies.py --demos <30-demo root> --out <root> --copies 4
 """
 
-import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from demo_copies import read_episodes, write_episodes
+from demo_copies import copies_parser, parse_copies_args, read_episodes, write_episodes
 from distractor_copies import check_layout
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
@@ -170,14 +169,11 @@ def write_warp_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dic
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--demos", type=Path, required=True, help="root of a RingInsertion state dataset")
-    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
-    parser.add_argument("--copies", type=int, default=4, help="moved copies of each demo, beside the demo itself")
+    parser = copies_parser(
+        __doc__, "root of a RingInsertion state dataset", "moved copies of each demo, beside the demo itself"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the drawn layouts")
-    args = parser.parse_args()
-    if args.out.exists():
-        raise SystemExit(f"{args.out} exists: not overwritten")
+    args = parse_copies_args(parser)
     print(write_warp_copies(args.demos, args.out, args.copies, args.seed))
 
 
