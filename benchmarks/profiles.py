@@ -468,6 +468,17 @@ PROFILES = {
     # Measured (seeds 1, 2): ring picked QIL 100, 90% (76, 82 without), ACT 96, 92% (76, 76); inserted QIL 50,
     # 30% (40, 32), ACT 30, 42% (28, 26) (benchmarks/README).
     "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
+    # One HG-DAgger iteration on top of the moved copies: `cpu-4k-ring-warp`'s QIL seed-1 checkpoint (ring
+    # picked 100%, inserted 50%) drives on the 30 demo layouts and 30 new ones, the expert takes over near the
+    # peg, and the recoveries join the 150 episodes it was trained on; the same 4000 steps. The copies fixed
+    # the pick and recoveries fixed the descent on the layouts they came from: do the two add up?
+    "cpu-4k-ring-warp-recovery": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-warp-recovery",
+        train_seeds=(1, 2),
+        recovery_from=("cpu-4k-ring-warp", 4000),
+        recovery_args=("--new-layouts", "1000", "30"),
+    ),
     # `cpu-4k-ring-relative` with a wider transformer for both policies (dim_model 256, 8 heads, feed-forward
     # 1024; layers unchanged): the one size knob never varied on this CPU, asked whether the aim on new layouts
     # is limited by capacity. Measured (seed 1): QIL 24% (40% at 128; 7 / 15 episodes, p 0.13), ACT 4% (28%;

@@ -195,6 +195,26 @@ def test_a_recovery_profile_with_demo_repeats_joins_the_recoveries_to_the_repeat
         replace(PROFILES["cpu-4k-ring-relative"], demo_repeats=3)
 
 
+def test_a_recovery_profile_driven_by_a_moved_copies_checkpoint_joins_its_recoveries_to_those_copies(
+    monkeypatch, tmp_path
+):
+    import run_benchmark
+    from profiles import PROFILES
+
+    profile = PROFILES["cpu-4k-ring-warp-recovery"]
+    (tmp_path / "qil_seed1" / "train" / "checkpoints" / "004000" / "pretrained_model").mkdir(parents=True)
+    (tmp_path / "ring_warp4").mkdir()  # the driver's training data, made when it was trained
+    monkeypatch.setattr(run_benchmark, "HERE", tmp_path)
+    monkeypatch.setattr(run_benchmark, "run_path", lambda *args: tmp_path / "qil_seed1")
+    monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
+    commands = []
+    monkeypatch.setattr(run_benchmark.subprocess, "run", lambda cmd, **kw: commands.append(cmd))
+    run_benchmark.training_data(profile, "RingInsertion-v0")
+    (command,) = commands
+    assert command[command.index("--demos") + 1] == str(tmp_path / "ring_warp4")
+    assert command[command.index("--checkpoint") + 1].endswith("004000/pretrained_model")
+
+
 def test_repeated_demos_are_the_demos_over_again(tmp_path, ring_expert_frames):
     from demo_copies import repeat_demos
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
