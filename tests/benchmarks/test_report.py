@@ -236,6 +236,11 @@ def test_qil_is_paired_with_act_on_the_same_seed_and_episodes():
         ("cpu-4k-ring-copies", "30 demos + 4 copies of each with the distractors redrawn, "),
         ("cpu-4k-ring-placing", "30 demos + 4 copies of each one's placing segment, "),
         ("cpu-4k-ring-warp", "30 demos + 4 copies of each moved to a new layout of the red ring and stand, "),
+        (
+            "cpu-4k-ring-warp-recovery",
+            "`cpu-4k-ring-warp`'s training data + recovery episodes (driven by the `cpu-4k-ring-warp` QIL at 4000 "
+            "steps, `--new-layouts 1000 30`), ",
+        ),
     ],
 )
 def test_the_report_heading_names_what_the_profile_trains_on(profile, data):
