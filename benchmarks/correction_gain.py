@@ -42,6 +42,7 @@ HERE = Path(__file__).resolve().parent
 TASK = "RingInsertion-v0"
 DIRECTIONS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 MOVED = ("red_ring_pos", "red_ring_from_peg_top")  # environment_state entries that move with the hand
+BIAS_STEP = 5  # the chunk step whose aim errors are broken down (fit_error.py's horizon)
 
 
 def moved_observations(observations: dict, names: list[str], ik: ArmIK, move: np.ndarray) -> tuple[dict, float]:
@@ -82,7 +83,8 @@ def follow(checkpoint: str, ds: LeRobotDataset, frames: list[dict], ik: ArmIK, s
     observations, predict = open_loop_predictor(checkpoint, ds, frames)
     names = list(ds.features[OBS_ENV_STATE]["names"])
     aim = aim_points(observations, names, ik)
-    base = grip_positions(predict(observations)[..., ARM].double().numpy(), ik)
+    predicted = predict(observations)[..., ARM].double().numpy()
+    base = grip_positions(predicted, ik)
     shares, moved_aims, misses = [], [], []
     for direction in DIRECTIONS:
         moved, miss = moved_observations(observations, names, ik, shift * direction)
@@ -98,6 +100,24 @@ def follow(checkpoint: str, ds: LeRobotDataset, frames: list[dict], ik: ArmIK, s
         "aim_error_mm": (1000 * np.median(np.linalg.norm(base - aim[:, None], axis=-1), axis=0)).tolist(),
         "moved_aim_error_mm": (1000 * np.median(np.concatenate(moved_aims), axis=0)).tolist(),
         "ik_miss_mm": 1000 * max(misses),
+        **aim_breakdown(1000 * (base[:, BIAS_STEP - 1] - aim), frames, predicted[:, BIAS_STEP - 1]),
+    }
+
+
+def aim_breakdown(errors_mm: np.ndarray, frames: list[dict], predicted: np.ndarray) -> dict:
+    """What the (N, 2) aim errors at BIAS_STEP are made of: their mean (one offset on every layout), the
+    median size of each layout's (episode's) mean and the median scatter about it, and the mean error of
+    each predicted arm joint (mrad) against the recorded targets of that step."""
+    episodes = np.array([int(f["episode_index"]) for f in frames])
+    layouts = {e: errors_mm[episodes == e] for e in np.unique(episodes)}
+    recorded = torch.stack([f[ACTION][BIAS_STEP - 1, ARM] for f in frames]).double().numpy()
+    return {
+        "aim_bias_mm": errors_mm.mean(axis=0).tolist(),
+        "layout_mean_mm": float(np.median([np.linalg.norm(e.mean(axis=0)) for e in layouts.values()])),
+        "within_layout_mm": float(
+            np.median(np.concatenate([np.linalg.norm(e - e.mean(0), axis=1) for e in layouts.values()]))
+        ),
+        "joint_bias_mrad": (1000 * (predicted - recorded).mean(axis=0)).tolist(),
     }
 
 
@@ -148,6 +168,23 @@ def table_lines(name: str, shift_mm: float, results: dict[str, dict]) -> list[st
         for ckpt, r in data["checkpoints"].items():
             cells = [f"{r['aim_error_mm'][s - 1]:.1f} / {r['moved_aim_error_mm'][s - 1]:.1f}" for s in steps]
             lines.append(f"| {label} | {ckpt} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"The aim errors at step {BIAS_STEP}, from the recorded observations, broken down: their mean over all frames "
+        "(x, y), the median size of a layout's (episode's) mean error, the median scatter about it, and each arm "
+        "joint's mean error against the recorded targets (mrad).",
+        "",
+        "| layouts | checkpoint | mean error x, y mm | a layout's mean, mm | scatter within a layout, mm | "
+        "joints 1-7 mean error, mrad |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, data in results.items():
+        for ckpt, r in data["checkpoints"].items():
+            bias = ", ".join(f"{v:.1f}" for v in r["aim_bias_mm"])
+            joints = " ".join(f"{v:.0f}" for v in r["joint_bias_mrad"])
+            lines.append(
+                f"| {label} | {ckpt} | {bias} | {r['layout_mean_mm']:.1f} | {r['within_layout_mm']:.1f} | {joints} |"
+            )
     return lines
 
 

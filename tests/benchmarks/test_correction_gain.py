@@ -72,6 +72,18 @@ def test_follow_is_one_for_holding_the_state_and_zero_for_the_expert_chunk(monke
     np.testing.assert_allclose(expert["moved_aim_error_mm"], expert["aim_error_mm"], atol=1e-9)
     assert expert["aim_error_mm"] == pytest.approx(correction_gain.expert_aim_error_mm(ds, frames, ik))
     assert max(expert["aim_error_mm"][-5:]) < 3.0  # the expert's targets put the ring over the axis
+    np.testing.assert_allclose(expert["joint_bias_mrad"], 0.0, atol=1e-9)
+    assert np.linalg.norm(expert["aim_bias_mm"]) < 3.0
+    assert expert["layout_mean_mm"] == pytest.approx(np.linalg.norm(expert["aim_bias_mm"]))  # one layout
+
+    # Targets 6 mrad off on the base joint: every frame's aim swings the same way, by about the reach.
+    swung = recorded.clone()
+    swung[..., 0] += 0.006
+    monkeypatch.setattr(correction_gain, "open_loop_predictor", predictor(lambda b: swung))
+    off = correction_gain.follow("unused", ds, frames, ik, 0.01)
+    np.testing.assert_allclose(off["joint_bias_mrad"], [6, 0, 0, 0, 0, 0, 0], atol=1e-3)
+    assert 2.0 < np.linalg.norm(np.subtract(off["aim_bias_mm"], expert["aim_bias_mm"])) < 6.0
+    assert off["within_layout_mm"] < 1.0 + expert["within_layout_mm"]
 
     hold = predictor(lambda b: b[OBS_STATE][:, None].repeat(1, CHUNK, 1))
     monkeypatch.setattr(correction_gain, "open_loop_predictor", hold)
