@@ -470,12 +470,14 @@ PROFILES = {
     "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
     # `cpu-4k-ring-warp` for the `cpu` profile's 12000 steps (checkpoints at 4000 and 8000 too): longer training
     # fits the placing frames closer (fit_error: 5.2 -> 3.7 mm sideways for QIL) but over-fitted the 30 layouts'
-    # aim before; with 150 layouts to fit, does it still?
+    # aim before; with 150 layouts to fit, does it still? Measured (seed 1): inserted QIL 44% (50 at 4000
+    # steps), ACT 52% (30); ring picked 98, 100%.
     "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1,), warp_copies=4),
     # One HG-DAgger iteration on top of the moved copies: `cpu-4k-ring-warp`'s QIL seed-1 checkpoint (ring
     # picked 100%, inserted 50%) drives on the 30 demo layouts and 30 new ones, the expert takes over near the
     # peg, and the recoveries join the 150 episodes it was trained on; the same 4000 steps. The copies fixed
-    # the pick and recoveries fixed the descent on the layouts they came from: do the two add up?
+    # the pick and recoveries fixed the descent on the layouts they came from: do the two add up? Measured
+    # (QIL seeds 1, 2): inserted 48, 42% (50, 30 with the copies alone), ring picked 86, 76% (100, 90): no.
     "cpu-4k-ring-warp-recovery": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-warp-recovery",
