@@ -91,6 +91,12 @@ class Profile:
             )
 
     @property
+    def chains_data(self) -> bool:
+        """Whether a recovery profile driven by this one joins its recoveries to this profile's training data
+        (its recoveries or moved copies) rather than to the demos alone."""
+        return bool(self.recovery_from or self.warp_copies)
+
+    @property
     def demo_layouts(self) -> tuple[int, ...]:
         """The seeds of the demos' layouts (the expert's attempts; it succeeded on each in every profile here)."""
         return self.demo_seeds or tuple(range(self.demo_seed, self.demo_seed + self.n_demos))

@@ -129,8 +129,7 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
         data += f" + {n} copies of {what}" if n else ""
     if profile.recovery_from:
         source, step = profile.recovery_from
-        chained = PROFILES[source].recovery_from or PROFILES[source].warp_copies  # as run_benchmark.training_data
-        data = f"`{source}`'s training data" if chained else data
+        data = f"`{source}`'s training data" if PROFILES[source].chains_data else data
         data += f" + recovery episodes (driven by the `{source}` QIL at {step} steps"
         data += f", `{' '.join(profile.recovery_args)}`)" if profile.recovery_args else ")"
     offsets = " + object offsets" * profile.object_offsets + " (and fine ones)" * profile.fine_offsets

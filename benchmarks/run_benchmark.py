@@ -64,9 +64,9 @@ def made_beside(demos: Path, suffix: str, make) -> Path:
 
 def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
-    (on top of a recovery or moved-copies source profile's own training data, so recovery profiles chain
-    DAgger iterations), or
-    copies of the demos with the distractors redrawn, of their placing segments, or moved to new layouts."""
+    (on top of the source profile's own training data where `source.chains_data`, so recovery profiles
+    chain DAgger iterations), or copies of the demos with the distractors redrawn, of their placing
+    segments, or moved to new layouts."""
     if profile.placing_copies:
         from placing_copies import write_placing_copies
 
@@ -85,9 +85,7 @@ def training_data(profile: Profile, task: str) -> Path:
     if profile.recovery_from is None:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]
-    # The recoveries join what the driver was trained on when that is more than the demos.
-    chained = source.recovery_from or source.warp_copies
-    base = training_data(source, task) if chained else record_demos(profile, task)
+    base = training_data(source, task) if source.chains_data else record_demos(profile, task)
     if profile.demo_repeats > 1:
         from demo_copies import repeat_demos
 
