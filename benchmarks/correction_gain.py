@@ -29,7 +29,7 @@ import matplotlib
 import numpy as np
 import torch
 from fit_error import ARM, placing
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot_env_panda.kinematics import ArmIK
@@ -208,7 +208,7 @@ def write(name: str, shift_mm: float, results: dict[str, dict]) -> None:
 
 def probe(root: Path, checkpoints: list[tuple[str, str]], frames: int, chunk: int, ik: ArmIK, shift: float) -> dict:
     """Both measures of every checkpoint on the placing frames among `frames` drawn from the demos at `root`."""
-    fps = LeRobotDataset(f"local/{root.name}", root=root).fps
+    fps = LeRobotDatasetMetadata(f"local/{root.name}", root=root).fps
     ds = LeRobotDataset(f"local/{root.name}", root=root, delta_timestamps={ACTION: [t / fps for t in range(chunk)]})
     if f"{MOVED[1]}_x" not in ds.features[OBS_ENV_STATE]["names"]:
         raise SystemExit(f"error: {root} has no `{MOVED[1]}` entries: record it with the object offsets")

@@ -1,7 +1,7 @@
 """Read a state demos dataset as numpy episodes and write edited episodes to a new one, safely.
 
-The copy-making scripts (`distractor_copies.py`, `placing_copies.py`) share this: they change what the
-episodes hold, not how a LeRobotDataset is read or written.
+The copy-making scripts (`distractor_copies.py`, `placing_copies.py`, `warp_copies.py`) share this and their
+command-line arguments: they change what the episodes hold, not how a LeRobotDataset is read or written.
 """
 
 import argparse
