@@ -478,7 +478,13 @@ PROFILES = {
     # fits the placing frames closer (fit_error: 5.2 -> 3.7 mm sideways for QIL) but over-fitted the 30 layouts'
     # aim before; with 150 layouts to fit, does it still? Measured (seed 1): inserted QIL 44% (50 at 4000
     # steps), ACT 52% (30); ring picked 98, 100%.
-    "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1,), warp_copies=4),
+    "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1, 2), warp_copies=4),
+    # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
+    # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
+    # interpolation between too few layouts; do more layouts shrink it and lift the insertion?
+    "cpu-ring-warp12": replace(
+        _RING_4K_RELATIVE, name="cpu-ring-warp12", steps=12000, train_seeds=(1,), warp_copies=12
+    ),
     # One HG-DAgger iteration on top of the moved copies: `cpu-4k-ring-warp`'s QIL seed-1 checkpoint (ring
     # picked 100%, inserted 50%) drives on the 30 demo layouts and 30 new ones, the expert takes over near the
     # peg, and the recoveries join the 150 episodes it was trained on; the same 4000 steps. The copies fixed
