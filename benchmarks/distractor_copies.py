@@ -28,11 +28,14 @@ from lerobot_env_panda.tasks.ring_insertion import (
 )
 from tqdm import tqdm
 
-# row -> (red object's x column, the row's y, the two distractors' (x, y) columns)
+# row -> (red object's x column, the row's y, the two distractors' (x, y) columns, the task's own groups)
 ROWS = {
-    kind: (names.index(red), row_y, [names.index(f"{colour}_{kind}_pos_x") for colour in ("green", "blue")])
-    for names in [list(RingInsertion.env_state_names)]
-    for red, row_y, kind in (("red_ring_pos_x", RING_ROW_Y, "ring"), ("red_stand_pos_x", STAND_ROW_Y, "stand"))
+    kind: (list(RingInsertion.env_state_names).index(red), row_y, [pair.start for pair in group])
+    for (red, row_y, kind), group in zip(
+        (("red_ring_pos_x", RING_ROW_Y, "ring"), ("red_stand_pos_x", STAND_ROW_Y, "stand")),
+        RingInsertion.distractor_groups,
+        strict=True,
+    )
 }
 
 
