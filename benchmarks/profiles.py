@@ -476,8 +476,8 @@ PROFILES = {
     "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
     # `cpu-4k-ring-warp` for the `cpu` profile's 12000 steps (checkpoints at 4000 and 8000 too): longer training
     # fits the placing frames closer (fit_error: 5.2 -> 3.7 mm sideways for QIL) but over-fitted the 30 layouts'
-    # aim before; with 150 layouts to fit, does it still? Measured (seed 1): inserted QIL 44% (50 at 4000
-    # steps), ACT 52% (30); ring picked 98, 100%.
+    # aim before; with 150 layouts to fit, does it still? Measured (seeds 1, 2): inserted QIL 44, 40% (50, 30
+    # at 4000 steps), ACT 52, 42% (30, 42); ring picked 98-100%.
     "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1, 2), warp_copies=4),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
