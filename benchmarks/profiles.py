@@ -481,7 +481,8 @@ PROFILES = {
     "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1, 2), warp_copies=4),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
-    # interpolation between too few layouts; do more layouts shrink it and lift the insertion?
+    # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured
+    # (seed 1): inserted 42% `prior`, 36% `recent_actions` (44% with 4 copies; 8 / 9 episodes), picked 100%: no.
     "cpu-ring-warp12": replace(
         _RING_4K_RELATIVE, name="cpu-ring-warp12", steps=12000, train_seeds=(1,), warp_copies=12
     ),
