@@ -28,7 +28,7 @@ from lerobot_env_panda.tasks.ring_insertion import (
 )
 from tqdm import tqdm
 
-# row -> (red object's x column, the row's y, the two distractors' (x, y) columns, the task's own groups)
+# row -> (red object's x column, the row's y, the two distractors' (x, y) columns: the task's distractor_groups)
 ROWS = {
     kind: (list(RingInsertion.env_state_names).index(red), row_y, [pair.start for pair in group])
     for (red, row_y, kind), group in zip(
