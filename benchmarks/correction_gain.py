@@ -235,14 +235,11 @@ def main() -> None:
     checkpoints = [tuple(item.split("=", 1)) for item in args.checkpoint]
     if any(len(item) != 2 for item in checkpoints):
         raise SystemExit(f"error: `--checkpoint` takes LABEL=PATH, got {args.checkpoint}")
-    for _, path in checkpoints:
-        if not (Path(path) / "config.json").is_file():
-            raise SystemExit(f"error: {path} is not a pretrained_model directory (no config.json)")
-    if not (args.dataset / "meta" / "info.json").is_file():
-        raise SystemExit(f"error: {args.dataset} is not a LeRobotDataset root (no meta/info.json)")
     chunks = {checkpoint_config(path)["chunk_size"] for _, path in checkpoints}
     if len(chunks) != 1:
         raise SystemExit(f"error: the checkpoints' chunk sizes differ ({sorted(chunks)}): their last steps would too")
+    if not (args.dataset / "meta" / "info.json").is_file():
+        raise SystemExit(f"error: {args.dataset} is not a LeRobotDataset root (no meta/info.json)")
     (chunk,) = chunks
     datasets = {"demo layouts": args.dataset}
     if args.heldout:

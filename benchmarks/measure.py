@@ -193,7 +193,10 @@ def sample_frames(ds, n: int) -> list[dict]:
 
 def checkpoint_config(checkpoint: Path | str) -> dict:
     """The policy config a checkpoint was saved with (its `config.json`), e.g. `type`, `chunk_size`."""
-    return json.loads((Path(checkpoint) / "config.json").read_text())
+    config = Path(checkpoint) / "config.json"
+    if not config.is_file():
+        raise SystemExit(f"error: {checkpoint} is not a pretrained_model directory (no config.json)")
+    return json.loads(config.read_text())
 
 
 def checkpoint_offsets(checkpoint: Path | str, task: str) -> dict[str, bool]:
