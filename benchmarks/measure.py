@@ -42,6 +42,7 @@ def record_expert_demos(
     seed_list: tuple[int, ...] = (),
     fine_offsets: bool = False,
     pauses: bool = True,
+    grasp_misses: bool = False,
 ) -> Path:
     """Record (or resume to) `episodes` expert demos of `task` from `seed` (or from the seeds `seed_list`) into
     `root` with `lerobot-panda-record`; returns `root`."""
@@ -60,6 +61,8 @@ def record_expert_demos(
         cmd.append("--perturb-waypoints")
     if not pauses:
         cmd.append("--no-pauses")
+    if grasp_misses:
+        cmd.append("--grasp-misses")
     cmd += ["--action-type", action_type]
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.DEVNULL)
     return root

@@ -33,6 +33,7 @@ class Profile:
     sort_distractors: bool = False  # the panda env's `sort_distractors` observations, for recording, training and eval
     perturb_waypoints: bool = False  # demos by the recorder's perturbed expert (evaluation is unchanged)
     expert_pauses: bool = True  # False: demos by the expert without its in-place re-aims (`--no-pauses`)
+    grasp_misses: bool = False  # demos by the expert that pinches off the object's centre (`--grasp-misses`)
     save_freq: int = 0  # checkpoint every this many steps (0: only the last); steps_curve evaluates each
     eval_overrides: dict = field(default_factory=dict)  # --policy.* fields for lerobot-eval and latency
     # (profile, step): train on that profile's training data plus recovery_demos.py's episodes, driven by
@@ -479,6 +480,14 @@ PROFILES = {
     # aim before; with 150 layouts to fit, does it still? Measured (seeds 1, 2): inserted QIL 44, 40% (50, 30
     # at 4000 steps), ACT 52, 42% (30, 42); ring picked 98-100%.
     "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1, 2), warp_copies=4),
+    # `cpu-4k-ring-warp` on demos by the expert that pinches the ring up to 15 mm off its centre along the finger
+    # pads and aims from where it sits (`lerobot-panda-record --grasp-misses`), then the same 4 moved copies. In
+    # `cpu-ring-warp`'s closed-loop episodes the policies' pinch lands 0.5-17 mm off, where the plain expert's
+    # ring sits at most 6 mm off the grip site, and the failures carry the hand off the axis the same way the
+    # ring sits in it: do demos that show the aim from an off-centre pinch fix the entry?
+    "cpu-4k-ring-grasp": replace(
+        _RING_4K_RELATIVE, name="cpu-4k-ring-grasp", train_seeds=(1, 2), warp_copies=4, grasp_misses=True
+    ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured

@@ -15,8 +15,11 @@ The peg leaves the ring 4.5 mm of clearance, so what decides an insertion is the
 offset from the peg's axis when its bottom reaches the peg's top. Per episode it records that offset
 (`entry_offset_mm`, the first step a held ring's bottom is below the top), the smallest offset while the
 held ring was above the top (`best_offset_mm`: how well the policy aims before it lowers) and the path
-of (offset, ring bottom above the peg top) while held, drawn in the figure. Results in
-`benchmarks/results/ring_failures_<name>.{json,md,png}`.
+of (offset, ring bottom above the peg top) while held, drawn in the figure. At the entry it also splits
+the offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
+(`hand_mm`, the grip site from the peg's axis), and whether the hand is off the axis the same way the ring
+sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error
+instead of making up for it). Results in `benchmarks/results/ring_failures_<name>.{json,md,png}`.
 
 `--peg-nose MM` asks what a more forgiving stand would give the same checkpoint: every peg gets a
 bullet nose (the upper half of an ellipsoid, the peg's radius wide and MM tall, on the flat top) that
@@ -79,7 +82,7 @@ def nosed_task(nose: float) -> str:
 
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
-    path, entry, best, info, state, action = [], None, None, {}, {}, None
+    path, entry, best, info, state, action, split = [], None, None, {}, {}, None, {}
     for action, info, state, _ in steps(policy, pre, post, env, seed):
         offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
         above = 1000 * float(state["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP)
@@ -90,6 +93,12 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
             best = offset if best is None else min(best, offset)
         elif entry is None and len(path) > 1 and path[-2][1] > 0:
             entry = offset
+            in_hand, hand = (state["ring_pos"] - state["grip_pos"])[:2], (state["grip_pos"] - state["peg_pos"])[:2]
+            split = {
+                "in_hand_mm": round(1000 * float(np.linalg.norm(in_hand)), 2),
+                "hand_mm": round(1000 * float(np.linalg.norm(hand)), 2),
+                "hand_adds": bool(in_hand @ hand > 0),
+            }
     final_offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
     if info["is_success"]:
         outcome = "inserted"
@@ -107,6 +116,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         "final_offset_mm": round(final_offset, 2),
         "final_ring_z_mm": round(1000 * float(state["ring_pos"][2]), 2),
         "held_path": path,
+        **split,
     }
 
 
@@ -128,7 +138,19 @@ def summary(episodes: list[dict]) -> dict:
         "best_offset_mm_median": _stat(best, 50),
         "best_offset_mm_p90": _stat(best, 90),
         "held_around_peg": sum(o < 1000 * RING_INNER and a < IN_MOUTH_MM for o, a in ends),
+        **{
+            f"in_hand_mm_median_{kind}": _stat([e["in_hand_mm"] for e in split], 50)
+            for kind, split in (("inserted", entered(episodes, True)), ("failed", entered(episodes, False)))
+        },
+        "hand_adds_inserted": sum(e["hand_adds"] for e in entered(episodes, True)),
+        "hand_adds_failed": sum(e["hand_adds"] for e in entered(episodes, False)),
     }
+
+
+def entered(episodes: list[dict], inserted: bool) -> list[dict]:
+    """The episodes lowered onto the peg (they have the entry's split; files before it did not) that did or did not
+    insert."""
+    return [e for e in episodes if "in_hand_mm" in e and (e["outcome"] == "inserted") == inserted]
 
 
 def _mm(value: float | None) -> str:
@@ -140,14 +162,18 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
     lines.append(
         "| layouts | episodes | " + " | ".join(OUTCOMES) + " | held, ring around the peg"
         " | lowered onto the peg (entry offset <= clearance) | entry offset mm median | best aim mm median / p90 |"
+        " ring in the hand at the entry, mm median: inserted / not | hand off the axis the ring's way: inserted / not |"
     )
-    lines.append("|---" * (len(OUTCOMES) + 6) + "|")
+    lines.append("|---" * (len(OUTCOMES) + 8) + "|")
     for name, s in summaries.items():
         cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
         lines.append(
             f"| {name} | {s['episodes']} | {cells} | {s['held_around_peg']} | "
             f"{s['lowered_onto_peg']} ({s['entry_within_clearance']}) | "
-            f"{_mm(s['entry_offset_mm_median'])} | {_mm(s['best_offset_mm_median'])} / {_mm(s['best_offset_mm_p90'])} |"
+            f"{_mm(s['entry_offset_mm_median'])} | "
+            f"{_mm(s['best_offset_mm_median'])} / {_mm(s['best_offset_mm_p90'])} | "
+            f"{_mm(s.get('in_hand_mm_median_inserted'))} / {_mm(s.get('in_hand_mm_median_failed'))} | "
+            f"{s.get('hand_adds_inserted', '-')} / {s.get('hand_adds_failed', '-')} |"
         )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     return "\n".join(lines)

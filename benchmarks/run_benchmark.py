@@ -49,6 +49,7 @@ def record_demos(profile: Profile, task: str) -> Path:
         profile.demo_seeds,
         profile.fine_offsets,
         profile.expert_pauses,
+        grasp_misses=profile.grasp_misses,
     )
 
 

@@ -17,9 +17,16 @@ from tests.envs.helpers import TASK_IDS
 SEEDS = (0, 1, 2, 1000)
 
 
-def rollout(env, seed: int, max_steps: int = 300, misses: np.random.Generator | None = None, pauses: bool = True):
+def rollout(
+    env,
+    seed: int,
+    max_steps: int = 300,
+    misses: np.random.Generator | None = None,
+    pauses: bool = True,
+    grasp_misses: np.random.Generator | None = None,
+):
     obs, info = env.reset(seed=seed)
-    expert = make_expert(env, misses=misses, pauses=pauses)
+    expert = make_expert(env, misses=misses, pauses=pauses, grasp_misses=grasp_misses)
     actions, openings = [], []
     for _ in range(max_steps):
         action = expert(obs)
@@ -182,13 +189,38 @@ def test_a_perturbed_expert_misses_the_hover_and_still_inserts(make_env, seed):
 
 
 def test_misses_and_pauses_change_nothing_where_no_phase_has_one(make_env):
-    """StackCubes' phases have no ``miss`` radius and no ``pause``: its perturbed expert and the one without
-    pauses are the plain one, action for action."""
+    """StackCubes' phases have no ``miss`` radius, no ``grasp_miss`` and no ``pause``: its perturbed expert,
+    its grasp-miss one and the one without pauses are the plain one, action for action."""
     env = make_env("StackCubes-v0")
     plain, _, _ = rollout(env, 0)
     perturbed, _, _ = rollout(env, 0, misses=np.random.default_rng(0))
     np.testing.assert_array_equal(perturbed, plain)
+    np.testing.assert_array_equal(rollout(env, 0, grasp_misses=np.random.default_rng(0))[0], plain)
     np.testing.assert_array_equal(rollout(env, 0, pauses=False)[0], plain)
+
+
+@pytest.mark.parametrize("seed", (0, 3))
+def test_a_grasp_miss_expert_pinches_the_ring_off_centre_and_still_inserts(make_env, seed):
+    """``grasp_misses``: the descent onto the ring ends the generator's first draw (uniform within 15 mm) off
+    its centre along the finger pads; the ring stays that far off the grip site while carried, and the
+    placement, aimed from where it sits, still puts it on the peg."""
+    env = make_env("RingInsertion-v0")
+    miss = np.random.default_rng(seed).uniform(-0.015, 0.015)
+    obs, _ = env.reset(seed=seed)
+    expert = make_expert(env, grasp_misses=np.random.default_rng(seed))
+    in_hand = []
+    for _ in range(300):
+        action = expert(obs)
+        obs, _, terminated, _, info = env.step(action)
+        if expert.phase == "carry":
+            state = env.privileged_state()
+            across = env.data.site("grip").xmat.reshape(3, 3)[:, 0]  # the grip's x axis, along the pads
+            in_hand.append((state["grip_pos"] - state["ring_pos"]) @ across)
+        if terminated:
+            break
+    assert info["is_success"], info["subtasks"]
+    assert abs(miss) > 0.004, "the seeds are chosen for a pinch well off the plain expert's"
+    np.testing.assert_allclose(np.median(in_hand), miss, atol=0.002)
 
 
 @pytest.mark.parametrize("seed", (0, 1000))

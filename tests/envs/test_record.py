@@ -291,12 +291,18 @@ def test_root_recorded_with_distractors_by_colour_refuses_them_by_position(tmp_p
 
 
 @pytest.mark.parametrize(
-    ("flag", "key", "stored"), [("--perturb-waypoints", "perturb_waypoints", True), ("--no-pauses", "pauses", False)]
+    ("flag", "key", "stored"),
+    [
+        ("--perturb-waypoints", "perturb_waypoints", True),
+        ("--no-pauses", "pauses", False),
+        ("--grasp-misses", "grasp_misses", True),
+    ],
 )
 def test_another_expert_keeps_the_layouts_and_refuses_a_plain_root(tmp_path, flag, key, stored):
-    """``--perturb-waypoints`` and ``--no-pauses`` record the same layout (first observation) with other
-    actions (the perturbed expert's as many, the one without pauses fewer); a root recorded by the plain
-    expert is refused untouched rather than mixed with the other expert's episodes."""
+    """``--perturb-waypoints``, ``--no-pauses`` and ``--grasp-misses`` record the same layout (first
+    observation) with other actions (the perturbed and grasp-miss experts' as many, the one without pauses
+    fewer); a root recorded by the plain expert is refused untouched rather than mixed with the other
+    expert's episodes."""
     plain, other = tmp_path / "plain", tmp_path / "other"
     run_cli(record_args(plain, "RingInsertion-v0", episodes=1))
     run_cli(record_args(other, "RingInsertion-v0", episodes=1, extra=(flag,)))

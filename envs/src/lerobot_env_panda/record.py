@@ -3,7 +3,7 @@
     lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_cubes \\
         --root /tmp/panda_stack_cubes [--seed 0 | --seed-list 3,17,42] [--obs-type pixels_agent_pos] \\
         [--object-offsets [--fine-offsets]] [--sort-distractors] [--action-type joint_pos] [--perturb-waypoints] \\
-        [--no-pauses] [--push-to-hub]
+        [--no-pauses] [--grasp-misses] [--push-to-hub]
 
 Only successful expert episodes are kept (the report says how many were discarded). Attempt
 ``i`` uses seed ``seed + i``, or the ``i``-th seed of ``--seed-list`` (layouts chosen by hand or by a
@@ -15,7 +15,8 @@ Frames hold the observation before the action, the action, and the task's instru
 default codec). ``--perturb-waypoints`` records the perturbed expert (``experts.base``), its
 misses drawn from the attempt's seed (a generator apart from the layout's, so the layouts are those
 of the plain expert). ``--no-pauses`` records the expert without its in-place re-aims (the phases
-marked ``pause``; the layouts are the same too).
+marked ``pause``; the layouts are the same too). ``--grasp-misses`` records the expert that pinches off
+the object's centre (``experts.base``), from a third generator of the attempt's seed.
 
 Each episode is written by LeRobot into a staging mirror inside the root, finalized there, then
 published into the root by renames and committed (see ``record_commit``), so the root loads
@@ -66,6 +67,7 @@ logger = logging.getLogger(__name__)
 
 ROBOT_TYPE = "franka_panda_sim"
 MISSES_STREAM = 1  # the perturbed expert's generator: SeedSequence([seed, 1]), not the env's SeedSequence(seed)
+GRASP_MISSES_STREAM = 2  # the grasp-miss expert's: SeedSequence([seed, 2])
 
 
 class RecorderError(Exception):
@@ -124,13 +126,14 @@ def play(env: PandaEnv, expert: Callable, obs: dict[str, Any], max_steps: int) -
 
 
 def rollout(
-    env: PandaEnv, seed: int, max_steps: int, perturb: bool = False, pauses: bool = True
+    env: PandaEnv, seed: int, max_steps: int, perturb: bool = False, pauses: bool = True, grasp_misses: bool = False
 ) -> tuple[list[dict[str, Any]], bool]:
-    """One expert episode (perturbed if ``perturb``, without pause phases unless ``pauses``): its frames and
-    whether it succeeded within ``max_steps``."""
+    """One expert episode (perturbed if ``perturb``, without pause phases unless ``pauses``, pinching off
+    centre if ``grasp_misses``): its frames and whether it succeeded within ``max_steps``."""
     obs, _ = env.reset(seed=seed)
     misses = np.random.default_rng([seed, MISSES_STREAM]) if perturb else None
-    return play(env, make_expert(env, misses=misses, pauses=pauses), obs, max_steps)
+    grasp = np.random.default_rng([seed, GRASP_MISSES_STREAM]) if grasp_misses else None
+    return play(env, make_expert(env, misses=misses, pauses=pauses, grasp_misses=grasp), obs, max_steps)
 
 
 class StopFlag:
@@ -174,6 +177,7 @@ def open_dataset(args: argparse.Namespace, features: dict[str, dict]) -> dict[st
             "discarded": 0,
             "perturb_waypoints": args.perturb_waypoints,
             "pauses": args.pauses,
+            "grasp_misses": args.grasp_misses,
             "seed_list": args.seed_list,
         }
         commit(root, state)
@@ -201,7 +205,7 @@ def check_compatible(
     if state.get("task") != args.task:
         problems.append(f"task {state.get('task')!r} (asked {args.task!r})")
     # the expert and the layouts' seeds, each with what a root recorded before its option existed holds
-    for key, default in (("perturb_waypoints", False), ("pauses", True), ("seed_list", None)):
+    for key, default in (("perturb_waypoints", False), ("pauses", True), ("grasp_misses", False), ("seed_list", None)):
         if (recorded := state.get(key, default)) != (asked := getattr(args, key)):
             problems.append(f"{key} {recorded} (asked {asked})")
     if info.get("fps") != CONTROL_HZ:
@@ -297,7 +301,9 @@ def record_through(
                 seed = state["next_seed"]
                 if seed is None:  # `--seed-list` used up
                     break
-                frames, success = rollout(env, seed, args.max_steps, args.perturb_waypoints, args.pauses)
+                frames, success = rollout(
+                    env, seed, args.max_steps, args.perturb_waypoints, args.pauses, args.grasp_misses
+                )
                 if stop.requested:
                     break
                 if not success:
@@ -383,6 +389,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         dest="pauses",
         action="store_false",
         help="the expert skips its in-place re-aims (RingInsertion's align phases); the next move re-aims instead",
+    )
+    parser.add_argument(
+        "--grasp-misses",
+        action="store_true",
+        help="the expert pinches the object up to 15 mm off its centre at random (RingInsertion) and aims from there",
     )
     parser.add_argument("--max-steps", type=int, default=300, help="time limit of an expert episode")
     parser.add_argument("--push-to-hub", action="store_true", help="push the dataset to the Hub at the end")

@@ -12,6 +12,11 @@ A perturbed expert (built with a random generator) misses the end pose of each p
 computed afresh, so the demos show the correction from off the nominal path that a policy needs
 when it arrives there itself (the idea of noise-injected demos, DART, kept out of the contacts).
 
+A grasp-miss expert (built with a second generator, ``grasp_misses``) misses the end pose of each phase
+that has a ``grasp_miss`` half-width along the grip's x axis, across the finger pads: the fingers then
+pinch the object that far off its centre, and the phases after it aim from where it really sits in the
+hand. A policy's own pinch lands several mm off where the expert's does; these demos show what to do then.
+
 A phase marked ``pause`` only re-aims in place before the next move; an expert built with
 ``pauses=False`` leaves those phases out. The next move re-aims at its own start, so that expert
 still corrects, without the near-still frames after which the demos' next move starts at a time
@@ -56,6 +61,7 @@ class Phase:
     target: Target
     gripper: float  # command at the end of the phase: 1 open, 0 closed
     miss: float = 0.0  # radius (m) of a perturbed expert's random horizontal miss of this phase's end pose
+    grasp_miss: float = 0.0  # half-width (m) of a grasp-miss expert's random miss across the finger pads
     pause: bool = False  # only re-aims in place before the next move: an expert without pauses skips it
 
 
@@ -94,7 +100,8 @@ class WaypointExpert:
     After the last phase it keeps sending the final action. To take over an episode part way (from
     a policy, say), pass the gripper command in force: the opening it would otherwise be read from
     says "open" while the fingers pinch a wide object. With ``misses`` (a generator) it is the
-    perturbed expert of the module docstring; with ``pauses=False`` it skips the ``pause`` phases.
+    perturbed expert of the module docstring, with ``grasp_misses`` (another) the grasp-miss one; with
+    ``pauses=False`` it skips the ``pause`` phases.
     """
 
     def __init__(
@@ -104,10 +111,12 @@ class WaypointExpert:
         gripper: float | None = None,
         misses: np.random.Generator | None = None,
         pauses: bool = True,
+        grasp_misses: np.random.Generator | None = None,
     ) -> None:
         self.env = env
         self.phases = phases if pauses else [phase for phase in phases if not phase.pause]
         self.misses = misses
+        self.grasp_misses = grasp_misses
         self.ik = ArmIK(env.model, rest_qpos=HOME_QPOS)
         self.q = env.agent_pos()[:7].astype(float)
         pos, rot = self.ik.site_pose(self.q)
@@ -156,6 +165,9 @@ class WaypointExpert:
         end = phase.target(state, self.pose)
         if isinstance(end, Pose):
             pos = end.pos + disc_offset(self.misses, phase.miss) if self.misses is not None and phase.miss else end.pos
+            if self.grasp_misses is not None and phase.grasp_miss:
+                across = down_rotation(end.yaw)[:, 0]  # the grip's x axis: along the pads, across the fingers' travel
+                pos = pos + self.grasp_misses.uniform(-phase.grasp_miss, phase.grasp_miss) * across
             end = Pose(pos, nearest_yaw(end.yaw, self._start.yaw, 2 * np.pi))
         self._end = end
         self._grip_start = self.gripper

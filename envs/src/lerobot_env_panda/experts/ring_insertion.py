@@ -10,6 +10,12 @@ corrects in the next phase (descend, align, align_low), about the errors a polic
 demos makes there; it still succeeds on the 30 demo layouts (seeds 0-29: none discarded when
 benchmarks profile `cpu-4k-ring-perturbed` recorded them).
 
+With grasp misses (``make_expert(env, grasp_misses=rng)``) its descent onto the ring ends up to 15 mm
+off the ring's centre along the finger pads, uniformly; it pinches there (the closing fingers centre the
+ring across them, not along them) and inserts all the same, the ring that far off the grip site. A
+policy's own pinch lands 0.5-17 mm off (a RingInsertion checkpoint of benchmarks profile `cpu-ring-warp`
+on 25 unseen layouts); the plain expert's ring sits at most 6 mm off.
+
 Without pauses (``make_expert(env, pauses=False)``) it skips ``align`` and ``align_low``, the 8-step
 re-aims in place over the peg: ``lower`` and ``insert`` re-aim at their start anyway (it still
 succeeds on seeds 0-29 and 100000-100019, in 16 fewer steps).
@@ -62,7 +68,7 @@ def ring_insertion_phases() -> list[Phase]:
     """The waypoint table (about 175 control steps, 8.8 s at 20 Hz)."""
     return [
         Phase("approach", 25, _above_ring, gripper=1.0, miss=0.03),
-        Phase("descend", 15, _at_ring, gripper=1.0),
+        Phase("descend", 15, _at_ring, gripper=1.0, grasp_miss=0.015),
         Phase("settle", 5, hold, gripper=1.0),
         Phase("close", 8, hold, gripper=0.0),
         Phase("lift", 15, _lift, gripper=0.0),
