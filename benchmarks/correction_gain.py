@@ -33,7 +33,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetad
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot_env_panda.kinematics import ArmIK
-from measure import checkpoint_config, open_loop_predictor, record_expert_demos, sample_frames
+from measure import checkpoint_config, labelled, open_loop_predictor, record_expert_demos, sample_frames
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -225,16 +225,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--name", required=True, help="suffix of the results files")
     parser.add_argument("--dataset", type=Path, required=True, help="the checkpoints' demos (with offsets)")
-    parser.add_argument("--checkpoint", action="append", required=True, metavar="LABEL=PATH")
+    parser.add_argument("--checkpoint", action="append", required=True, type=labelled, metavar="LABEL=PATH")
     parser.add_argument("--frames", type=int, default=600, help="frames drawn, of which the placing ones are used")
     parser.add_argument("--shift", type=float, default=10.0, help="sideways move, mm")
     parser.add_argument("--heldout", type=int, default=10, help="also demos of this many new layouts (0: none)")
     parser.add_argument("--heldout-seed", type=int, default=30, help="their first seed (the demos used 0-29)")
     args = parser.parse_args()
     register_third_party_plugins()
-    checkpoints = [tuple(item.split("=", 1)) for item in args.checkpoint]
-    if any(len(item) != 2 for item in checkpoints):
-        raise SystemExit(f"error: `--checkpoint` takes LABEL=PATH, got {args.checkpoint}")
+    checkpoints = args.checkpoint
     chunks = {checkpoint_config(path)["chunk_size"] for _, path in checkpoints}
     if len(chunks) != 1:
         raise SystemExit(f"error: the checkpoints' chunk sizes differ ({sorted(chunks)}): their last steps would too")

@@ -41,7 +41,14 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
-from measure import checkpoint_config, load_checkpoint, open_loop_predictor, record_expert_demos, sample_frames
+from measure import (
+    checkpoint_config,
+    labelled,
+    load_checkpoint,
+    open_loop_predictor,
+    record_expert_demos,
+    sample_frames,
+)
 
 HERE = Path(__file__).resolve().parent
 ARM = slice(0, 7)
@@ -170,8 +177,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--name", required=True, help="suffix of the results files")
     parser.add_argument("--task", required=True, help="the panda task the datasets were recorded on")
-    parser.add_argument("--dataset", action="append", required=True, metavar="LABEL=ROOT")
-    parser.add_argument("--checkpoint", action="append", required=True, metavar="LABEL=PATH")
+    parser.add_argument("--dataset", action="append", required=True, type=labelled, metavar="LABEL=ROOT")
+    parser.add_argument("--checkpoint", action="append", required=True, type=labelled, metavar="LABEL=PATH")
     parser.add_argument("--frames", type=int, default=600, help="frames drawn from each dataset")
     parser.add_argument("--horizon", type=int, default=5, help="first predicted steps compared")
     parser.add_argument("--heldout", type=int, default=10, help="held-out demos to record and compare on (0: none)")
@@ -187,12 +194,12 @@ def main() -> None:
         help="also decode each QIL checkpoint with every code training draws: does the code change the targets?",
     )
     args = parser.parse_args()
-    datasets = [item.split("=", 1) for item in args.dataset]
+    datasets = list(args.dataset)
     if args.heldout:
         datasets.append(("heldout", str(heldout_demos(args.task, args.heldout, args.heldout_seed))))
     env = gym.make(f"lerobot_env_panda/{args.task}", task=args.task, obs_type="state")
     ik = ArmIK(env.unwrapped.model, rest_qpos=np.zeros(7))
-    checkpoints = [item.split("=", 1) for item in args.checkpoint]
+    checkpoints = args.checkpoint
     configs = {path: checkpoint_config(path) for _, path in checkpoints}
     steps = max(args.horizon, *(config["chunk_size"] for config in configs.values()))  # recorded actions per frame
     rows, prior_codes, code_spread = [], [], []

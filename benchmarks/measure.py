@@ -1,6 +1,7 @@
 """Measurement helpers shared by the benchmarks: real lerobot-train / lerobot-eval processes, their peak
 memory, per-step training time from LeRobot's own log, and `select_action` latency of a checkpoint."""
 
+import argparse
 import itertools
 import json
 import os
@@ -192,6 +193,14 @@ def sample_frames(ds, n: int) -> list[dict]:
 
     picks = np.random.default_rng(0).choice(len(ds), size=min(n, len(ds)), replace=False)
     return [ds[int(i)] for i in picks]
+
+
+def labelled(item: str) -> tuple[str, str]:
+    """An argparse `type` for LABEL=PATH items (several checkpoints or datasets, each named in the results)."""
+    label, sep, path = item.partition("=")
+    if not (sep and label and path):
+        raise argparse.ArgumentTypeError(f"takes LABEL=PATH, got {item!r}")
+    return label, path
 
 
 def checkpoint_config(checkpoint: Path | str) -> dict:

@@ -1,11 +1,14 @@
-"""measure.run_tracked's memory sampling over a process tree."""
+"""measure.run_tracked's memory sampling over a process tree, and its LABEL=PATH argument type."""
 
+import argparse
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))  # the benchmark scripts import each other
 
-from measure import run_tracked  # noqa: E402
+from measure import labelled, run_tracked  # noqa: E402
 
 # A parent that allocates nothing and a child that touches 300 MB for 3 s (longer than the 2 s PSS period).
 _CHILD_HOLDS_300MB = """
@@ -44,3 +47,10 @@ def test_checkpoint_offsets_follow_the_environment_state_length(tmp_path):
         (tmp_path / "config.json").write_text(json.dumps(config))
         offsets = checkpoint_offsets(tmp_path, "RingInsertion-v0")
         assert (offsets["object_offsets"], offsets["fine_offsets"]) == expected
+
+
+def test_labelled_splits_at_the_first_equals_and_refuses_an_item_without_a_label_or_path():
+    assert labelled("qil=runs/a=b/pretrained_model") == ("qil", "runs/a=b/pretrained_model")
+    for item in ("runs/pretrained_model", "=runs/pretrained_model", "qil="):
+        with pytest.raises(argparse.ArgumentTypeError, match="takes LABEL=PATH"):
+            labelled(item)
