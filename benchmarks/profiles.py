@@ -52,6 +52,9 @@ class Profile:
     # train on the demos plus this many copies of each moved to a new layout of RingInsertion's red ring and
     # stand (warp_copies.py): the expert's motion carried to layouts the 30 demos leave out, by FK and IK
     warp_copies: int = 0
+    # a profile whose training data (demos by another expert: `grasp_misses`) joins this one's from the pinch on
+    # (pinch_segments.py): the placement from pinches this profile's demos do not show, without their approach
+    pinch_segments_from: str | None = None
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -485,8 +488,20 @@ PROFILES = {
     # `cpu-ring-warp`'s closed-loop episodes the policies' pinch lands 0.5-17 mm off, where the plain expert's
     # ring sits at most 6 mm off the grip site, and the failures carry the hand off the axis the same way the
     # ring sits in it: do demos that show the aim from an off-centre pinch fix the entry?
+    # Measured (QIL seed 1): inserted 38% in both latent modes (50% without the misses), ring picked 98%.
+    # ring_failures: the hand now makes up for the ring's place in it (off the axis the ring's way in 10 of 32
+    # failures, 21 of 24 without), but the pinch lands twice as far off (10-11 mm at the entry, 6 without).
     "cpu-4k-ring-grasp": replace(
         _RING_4K_RELATIVE, name="cpu-4k-ring-grasp", train_seeds=(1, 2), warp_copies=4, grasp_misses=True
+    ),
+    # `cpu-4k-ring-warp`'s 150 episodes whole, plus `cpu-4k-ring-grasp`'s 150 from the pinch on: the approach of
+    # the plain expert, the aim from an off-centre pinch of the grasp-miss one.
+    "cpu-4k-ring-pinch": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-pinch",
+        train_seeds=(1, 2),
+        warp_copies=4,
+        pinch_segments_from="cpu-4k-ring-grasp",
     ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an

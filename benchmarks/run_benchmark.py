@@ -67,7 +67,13 @@ def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
     (on top of the source profile's own training data where `source.chains_data`, so recovery profiles
     chain DAgger iterations), or copies of the demos with the distractors redrawn, of their placing
-    segments, or moved to new layouts."""
+    segments, or moved to new layouts; and another profile's training data from the pinch on beside them."""
+    if profile.pinch_segments_from:
+        from pinch_segments import write_pinch_segments
+
+        base = training_data(replace(profile, pinch_segments_from=None), task)
+        other = training_data(PROFILES[profile.pinch_segments_from], task)
+        return made_beside(base, "_pinch", partial(write_pinch_segments, other=other))
     if profile.placing_copies:
         from placing_copies import write_placing_copies
 

@@ -1,0 +1,62 @@
+"""Demos plus other demos' segments from the pinch on: the placement from pinches the demos do not show.
+
+In closed loop the policies pinch RingInsertion's ring 5-17 mm off its centre along the finger pads, where the
+plain expert's ring sits at most 6 mm off the grip site, and when they miss the peg their hand is off its axis
+the same way the ring sits in the hand ("The ring's place in the hand" in benchmarks/README.md). Demos by the
+expert that pinches off-centre on purpose (`lerobot-panda-record --grasp-misses`) show the aim from there, but
+their approach to the ring carries the random miss too, so a policy trained on them pinches less precisely.
+This keeps the approach of the plain demos and takes from the other demos only what follows the pinch: each
+from its first frame with the gripper commanded closed to its end, a true demo of the rest of the task from
+that state (as `placing_copies.py`'s segments).
+
+    python benchmarks/pinch_segments.py --demos <plain demos root> --other <grasp-miss demos root> --out <root>
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from demo_copies import read_episodes, write_episodes
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from tqdm import tqdm
+
+CLOSED = 0.5  # a gripper command below this closes the fingers
+
+
+def pinch_start(action: np.ndarray) -> int:
+    """The first frame of an episode's actions (frames, dims) that commands the gripper closed."""
+    closed = np.flatnonzero(action[:, -1] < CLOSED)
+    if not len(closed):
+        raise SystemExit("an episode never closes the gripper: not a finished pick-and-place demo")
+    return int(closed[0])
+
+
+def write_pinch_segments(demos: Path, out: Path, other: Path) -> dict:
+    """Write the episodes of `demos`, then each episode of `other` from its pinch on, to `out` (through
+    `.partial`). The two datasets must hold the same features."""
+    source, keys, episodes = read_episodes(demos)
+    other_source, other_keys, others = read_episodes(other)
+    if other_keys != keys or other_source.meta.features[OBS_ENV_STATE] != source.meta.features[OBS_ENV_STATE]:
+        raise SystemExit(f"{other} holds other features than {demos}: its segments would not fit beside them")
+    segments = [{k: v[pinch_start(e[ACTION]) :] for k, v in e.items()} for e in others]
+    write_episodes(out, source, keys, tqdm([*episodes, *segments], desc="demos, then pinch segments", unit="ep"))
+    return {
+        "episodes": len(episodes) + len(segments),
+        "frames": sum(len(e[ACTION]) for e in episodes) + sum(len(s[ACTION]) for s in segments),
+        "segment_frames_mean": float(np.mean([len(s[ACTION]) for s in segments])),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--demos", type=Path, required=True, help="root of the demos kept whole")
+    parser.add_argument("--other", type=Path, required=True, help="root of the demos whose pinch segments join them")
+    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
+    args = parser.parse_args()
+    if args.out.exists():
+        raise SystemExit(f"{args.out} exists: not overwritten")
+    print(write_pinch_segments(args.demos, args.out, args.other))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,44 @@
+"""pinch_segments.py: the demos whole, then the other demos from their first closed-gripper frame as recorded."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tests.benchmarks.conftest import RING_SEED, write_ring_demos
+
+KEYS = ("observation.state", "observation.environment_state", "action")
+
+
+def test_the_other_demos_join_from_the_pinch_on(tmp_path, ring_expert_frames):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot_env_panda.record import rollout
+    from pinch_segments import write_pinch_segments
+
+    env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state", object_offsets=True)
+    try:
+        missed, success = rollout(env.unwrapped, RING_SEED, 400, grasp_misses=True)
+    finally:
+        env.close()
+    assert success
+    write_ring_demos(tmp_path / "demos", [ring_expert_frames])
+    write_ring_demos(tmp_path / "other", [missed])
+    summary = write_pinch_segments(tmp_path / "demos", tmp_path / "out", other=tmp_path / "other")
+    out = LeRobotDataset("local/out", root=tmp_path / "out").hf_dataset.with_format("numpy")
+    episode = np.asarray(out["episode_index"])
+    commands = np.array([f["action"][-1] for f in missed])
+    start = int(np.flatnonzero(commands < 0.5)[0])
+    assert 0 < commands[start - 1] - commands[start] < 1 and commands[: start - 1].min() > 0.5  # mid-ramp to closed
+    assert summary["episodes"] == 2 and summary["frames"] == len(ring_expert_frames) + len(missed) - start
+    for key in KEYS:
+        np.testing.assert_array_equal(np.asarray(out[key])[episode == 0], [f[key] for f in ring_expert_frames])
+        np.testing.assert_array_equal(np.asarray(out[key])[episode == 1], [f[key] for f in missed[start:]])
+
+
+def test_a_demo_that_never_closes_the_gripper_is_refused_before_writing(tmp_path, ring_expert_frames):
+    from pinch_segments import write_pinch_segments
+
+    write_ring_demos(tmp_path / "demos", [ring_expert_frames])
+    write_ring_demos(tmp_path / "open", [ring_expert_frames[:30]])  # cut before the pinch
+    with pytest.raises(SystemExit, match="never closes"):
+        write_pinch_segments(tmp_path / "demos", tmp_path / "none", other=tmp_path / "open")
+    assert not (tmp_path / "none").exists() and not (tmp_path / "none.partial").exists()
