@@ -121,12 +121,16 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
     executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
     data = f"{profile.n_demos} demos" + (" (listed seeds)" if profile.demo_seeds else "")
     data += "" if profile.expert_pauses else " (the expert without pauses)"
+    data += " (the perturbed expert)" * profile.perturb_waypoints
+    data += " (the expert pinching off-centre)" * profile.grasp_misses
     for n, what in (
         (profile.distractor_copies, "each with the distractors redrawn"),
         (profile.placing_copies, "each one's placing segment"),
         (profile.warp_copies, "each moved to a new layout of the red ring and stand"),
     ):
         data += f" + {n} copies of {what}" if n else ""
+    if profile.pinch_segments_from:
+        data += f" + `{profile.pinch_segments_from}`'s training data from the pinch on"
     if profile.recovery_from:
         source, step = profile.recovery_from
         data = f"`{source}`'s training data" if PROFILES[source].chains_data else data
