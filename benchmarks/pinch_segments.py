@@ -10,6 +10,9 @@ from its first frame with the gripper commanded closed to its end, a true demo o
 that state (as `placing_copies.py`'s segments).
 
     python benchmarks/pinch_segments.py --demos <plain demos root> --other <grasp-miss demos root> --out <root>
+
+`--in-hand ROOT ...` only prints where the ring sits in the hand in datasets with the offsets: its centre's
+horizontal distance from the grip site on the frames it is lifted, median, p90 and max.
 """
 
 import argparse
@@ -21,6 +24,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE
 from tqdm import tqdm
 
 CLOSED = 0.5  # a gripper command below this closes the fingers
+LIFTED_Z = 0.05  # m: the ring's centre this high is off the table (it rests at 8 mm)
 
 
 def pinch_start(action: np.ndarray) -> int:
@@ -47,12 +51,32 @@ def write_pinch_segments(demos: Path, out: Path, other: Path) -> dict:
     }
 
 
+def in_hand_mm(root: Path) -> dict:
+    """The ring's horizontal distance from the grip site (mm) on a RingInsertion dataset's lifted frames."""
+    source, _, episodes = read_episodes(root)
+    names = list(source.meta.features[OBS_ENV_STATE]["names"])
+    if "red_ring_from_grip_x" not in names:
+        raise SystemExit(f"{root} has no object offsets (`red_ring_from_grip_x`): record it with --object-offsets")
+    state = np.concatenate([e[OBS_ENV_STATE] for e in episodes])
+    g, z = names.index("red_ring_from_grip_x"), names.index("red_ring_pos_z")
+    mm = 1000 * np.linalg.norm(state[state[:, z] > LIFTED_Z, g : g + 2], axis=1)
+    quantiles = {"median": 50, "p90": 90, "max": 100}
+    return {"frames": len(mm), **{k: round(float(np.percentile(mm, q)), 2) for k, q in quantiles.items()}}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--demos", type=Path, required=True, help="root of the demos kept whole")
-    parser.add_argument("--other", type=Path, required=True, help="root of the demos whose pinch segments join them")
-    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
+    parser.add_argument("--demos", type=Path, help="root of the demos kept whole")
+    parser.add_argument("--other", type=Path, help="root of the demos whose pinch segments join them")
+    parser.add_argument("--out", type=Path, help="root to write (must not exist)")
+    parser.add_argument("--in-hand", type=Path, nargs="+", metavar="ROOT", help="only print where the ring sits")
     args = parser.parse_args()
+    if args.in_hand:
+        for root in args.in_hand:
+            print(root, in_hand_mm(root))
+        return
+    if not (args.demos and args.other and args.out):
+        parser.error("--demos, --other and --out are required unless --in-hand")
     if args.out.exists():
         raise SystemExit(f"{args.out} exists: not overwritten")
     print(write_pinch_segments(args.demos, args.out, args.other))

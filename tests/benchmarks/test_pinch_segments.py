@@ -9,17 +9,24 @@ from tests.benchmarks.conftest import RING_SEED, write_ring_demos
 KEYS = ("observation.state", "observation.environment_state", "action")
 
 
-def test_the_other_demos_join_from_the_pinch_on(tmp_path, ring_expert_frames):
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+@pytest.fixture(scope="module")
+def missed() -> list[dict]:
+    """The grasp-miss expert's frames on layout RING_SEED (it pinches 14 mm off the ring's centre there)."""
     from lerobot_env_panda.record import rollout
-    from pinch_segments import write_pinch_segments
 
     env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state", object_offsets=True)
     try:
-        missed, success = rollout(env.unwrapped, RING_SEED, 400, grasp_misses=True)
+        frames, success = rollout(env.unwrapped, RING_SEED, 400, grasp_misses=True)
     finally:
         env.close()
     assert success
+    return frames
+
+
+def test_the_other_demos_join_from_the_pinch_on(tmp_path, ring_expert_frames, missed):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from pinch_segments import write_pinch_segments
+
     write_ring_demos(tmp_path / "demos", [ring_expert_frames])
     write_ring_demos(tmp_path / "other", [missed])
     summary = write_pinch_segments(tmp_path / "demos", tmp_path / "out", other=tmp_path / "other")
@@ -42,3 +49,13 @@ def test_a_demo_that_never_closes_the_gripper_is_refused_before_writing(tmp_path
     with pytest.raises(SystemExit, match="never closes"):
         write_pinch_segments(tmp_path / "demos", tmp_path / "none", other=tmp_path / "open")
     assert not (tmp_path / "none").exists() and not (tmp_path / "none.partial").exists()
+
+
+def test_in_hand_tells_the_off_centre_pinch_from_the_plain_one(tmp_path, ring_expert_frames, missed):
+    from pinch_segments import in_hand_mm
+
+    plain = in_hand_mm(write_ring_demos(tmp_path / "plain", [ring_expert_frames]))
+    off = in_hand_mm(write_ring_demos(tmp_path / "off", [missed]))
+    assert plain["frames"] > 30 and off["frames"] > 30  # the carry, lifted
+    assert plain["max"] < 6.5, "the plain expert's ring sits within 6 mm of the grip site"
+    assert off["median"] > plain["median"] + 8, "the grasp-miss expert's sits about its 14 mm miss off"
