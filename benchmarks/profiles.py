@@ -52,9 +52,10 @@ class Profile:
     # train on the demos plus this many copies of each moved to a new layout of RingInsertion's red ring and
     # stand (warp_copies.py): the expert's motion carried to layouts the 30 demos leave out, by FK and IK
     warp_copies: int = 0
-    # a profile whose training data (demos by another expert: `grasp_misses`) joins this one's from the pinch on
-    # (pinch_segments.py): the placement from pinches this profile's demos do not show, without their approach
-    pinch_segments_from: str | None = None
+    # (profile, "pinch" | "lift"): that profile's training data (demos by another expert: `grasp_misses`) joins
+    # this one's from the pinch or the lift on (pinch_segments.py): the placement from pinches this profile's
+    # demos do not show, without their approach
+    pinch_segments_from: tuple[str, str] | None = None
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -495,13 +496,23 @@ PROFILES = {
         _RING_4K_RELATIVE, name="cpu-4k-ring-grasp", train_seeds=(1, 2), warp_copies=4, grasp_misses=True
     ),
     # `cpu-4k-ring-warp`'s 150 episodes whole, plus `cpu-4k-ring-grasp`'s 150 from the pinch on: the approach of
-    # the plain expert, the aim from an off-centre pinch of the grasp-miss one.
+    # the plain expert, the aim from an off-centre pinch of the grasp-miss one. Measured (QIL seed 1): inserted
+    # 14% (50 without the segments), ring picked 74%: the segments' first frames close the fingers off-centre.
     "cpu-4k-ring-pinch": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-pinch",
         train_seeds=(1, 2),
         warp_copies=4,
-        pinch_segments_from="cpu-4k-ring-grasp",
+        pinch_segments_from=("cpu-4k-ring-grasp", "pinch"),
+    ),
+    # The same with the segments from the lift on (the ring held in the air): the closing only as the plain
+    # expert shows it.
+    "cpu-4k-ring-lift": replace(
+        _RING_4K_RELATIVE,
+        name="cpu-4k-ring-lift",
+        train_seeds=(1, 2),
+        warp_copies=4,
+        pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
     ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an

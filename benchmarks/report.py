@@ -130,7 +130,7 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
     ):
         data += f" + {n} copies of {what}" if n else ""
     if profile.pinch_segments_from:
-        data += f" + `{profile.pinch_segments_from}`'s training data from the pinch on"
+        data += f" + `{profile.pinch_segments_from[0]}`'s training data from the {profile.pinch_segments_from[1]} on"
     if profile.recovery_from:
         source, step = profile.recovery_from
         data = f"`{source}`'s training data" if PROFILES[source].chains_data else data

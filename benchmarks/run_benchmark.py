@@ -71,9 +71,11 @@ def training_data(profile: Profile, task: str) -> Path:
     if profile.pinch_segments_from:
         from pinch_segments import write_pinch_segments
 
+        source, start = profile.pinch_segments_from
         base = training_data(replace(profile, pinch_segments_from=None), task)
-        other = training_data(PROFILES[profile.pinch_segments_from], task)
-        return made_beside(base, "_pinch", partial(write_pinch_segments, other=other))
+        other = training_data(PROFILES[source], task)
+        suffix = "_pinch" if start == "pinch" else f"_{start}"
+        return made_beside(base, suffix, partial(write_pinch_segments, other=other, start=start))
     if profile.placing_copies:
         from placing_copies import write_placing_copies
 
