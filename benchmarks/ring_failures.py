@@ -19,7 +19,9 @@ of (offset, ring bottom above the peg top) while held, drawn in the figure. At t
 the offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
 (`hand_mm`, the grip site from the peg's axis), and whether the hand is off the axis the same way the ring
 sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error
-instead of making up for it). Results in `benchmarks/results/ring_failures_<name>.{json,md,png}`.
+instead of making up for it), and where the hand first closed (`pinch_mm`: the grip site's horizontal
+distance from the ring's centre at the first step commanding the gripper closed). Results in
+`benchmarks/results/ring_failures_<name>.{json,md,png}`.
 
 `--peg-nose MM` asks what a more forgiving stand would give the same checkpoint: every peg gets a
 bullet nose (the upper half of an ellipsoid, the peg's radius wide and MM tall, on the flat top) that
@@ -82,8 +84,10 @@ def nosed_task(nose: float) -> str:
 
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
-    path, entry, best, info, state, action, split = [], None, None, {}, {}, None, {}
+    path, entry, best, info, state, action, split, pinch = [], None, None, {}, {}, None, {}, None
     for action, info, state, _ in steps(policy, pre, post, env, seed):
+        if pinch is None and action[-1] < CLOSED:
+            pinch = round(1000 * float(np.linalg.norm(state["grip_pos"][:2] - state["ring_pos"][:2])), 2)
         offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
         above = 1000 * float(state["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP)
         if not (info["subtasks"]["ring_picked"] and action[-1] < CLOSED):
@@ -116,6 +120,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         "final_offset_mm": round(final_offset, 2),
         "final_ring_z_mm": round(1000 * float(state["ring_pos"][2]), 2),
         "held_path": path,
+        "pinch_mm": pinch,
         **split,
     }
 
@@ -142,9 +147,20 @@ def summary(episodes: list[dict]) -> dict:
             f"in_hand_mm_median_{kind}": _stat([e["in_hand_mm"] for e in split], 50)
             for kind, split in (("inserted", entered(episodes, True)), ("failed", entered(episodes, False)))
         },
+        **{
+            f"pinch_mm_median_{kind}": _stat(pinches(episodes, picked), 50)
+            for kind, picked in (("picked", True), ("not_picked", False))
+        },
         "hand_adds_inserted": sum(e["hand_adds"] for e in entered(episodes, True)),
         "hand_adds_failed": sum(e["hand_adds"] for e in entered(episodes, False)),
     }
+
+
+def pinches(episodes: list[dict], picked: bool) -> list[float]:
+    """Where the hand first closed (mm off the ring's centre) in the episodes that did or did not pick the ring
+    (files before `pinch_mm` have none)."""
+    closed = [e for e in episodes if e.get("pinch_mm") is not None]
+    return [e["pinch_mm"] for e in closed if (e["outcome"] != "not picked") == picked]
 
 
 def entered(episodes: list[dict], inserted: bool) -> list[dict]:
@@ -163,8 +179,9 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
         "| layouts | episodes | " + " | ".join(OUTCOMES) + " | held, ring around the peg"
         " | lowered onto the peg (entry offset <= clearance) | entry offset mm median | best aim mm median / p90 |"
         " ring in the hand at the entry, mm median: inserted / not | hand off the axis the ring's way: inserted / not |"
+        " first closed, mm off the ring's centre, median: picked / not |"
     )
-    lines.append("|---" * (len(OUTCOMES) + 8) + "|")
+    lines.append("|---" * (len(OUTCOMES) + 9) + "|")
     for name, s in summaries.items():
         cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
         lines.append(
@@ -173,7 +190,8 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
             f"{_mm(s['entry_offset_mm_median'])} | "
             f"{_mm(s['best_offset_mm_median'])} / {_mm(s['best_offset_mm_p90'])} | "
             f"{_mm(s.get('in_hand_mm_median_inserted'))} / {_mm(s.get('in_hand_mm_median_failed'))} | "
-            f"{s.get('hand_adds_inserted', '-')} / {s.get('hand_adds_failed', '-')} |"
+            f"{s.get('hand_adds_inserted', '-')} / {s.get('hand_adds_failed', '-')} | "
+            f"{_mm(s.get('pinch_mm_median_picked'))} / {_mm(s.get('pinch_mm_median_not_picked'))} |"
         )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     return "\n".join(lines)
