@@ -1,8 +1,8 @@
 """Demos plus other demos' segments from the pinch (or the lift) on: the placement from pinches the demos do not show.
 
-In closed loop the policies pinch RingInsertion's ring 5-17 mm off its centre along the finger pads, where the
-plain expert's ring sits at most 6 mm off the grip site, and when they miss the peg their hand is off its axis
-the same way the ring sits in the hand ("The ring's place in the hand" in benchmarks/README.md). Demos by the
+In closed loop the policies bring RingInsertion's ring to the peg 5.6-8.8 mm off the grip site (median, 15-21
+mm at most), where the plain expert's ring sits at most 6 mm off it, and their hand does not make up for it
+("The ring's place in the hand" in benchmarks/README.md). Demos by the
 expert that pinches off-centre on purpose (`lerobot-panda-record --grasp-misses`) show the aim from there, but
 their approach to the ring carries the random miss too, so a policy trained on them pinches less precisely.
 This keeps the approach of the plain demos and takes from the other demos only what follows the pinch: each

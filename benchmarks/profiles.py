@@ -486,9 +486,9 @@ PROFILES = {
     "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1, 2), warp_copies=4),
     # `cpu-4k-ring-warp` on demos by the expert that pinches the ring up to 15 mm off its centre along the finger
     # pads and aims from where it sits (`lerobot-panda-record --grasp-misses`), then the same 4 moved copies. In
-    # `cpu-ring-warp`'s closed-loop episodes the policies' pinch lands 0.5-17 mm off, where the plain expert's
-    # ring sits at most 6 mm off the grip site, and the failures carry the hand off the axis the same way the
-    # ring sits in it: do demos that show the aim from an off-centre pinch fix the entry?
+    # `cpu-ring-warp`'s closed-loop episodes the ring reaches the peg 5.6-8.8 mm off the grip site (median),
+    # where the plain expert's sits at most 6 mm off, and the hand does not make up for it (off the axis the
+    # ring's way in 54-62% of them): do demos that show the aim from an off-centre pinch fix the entry?
     # Measured (QIL seed 1): inserted 38% in both latent modes (50% without the misses), ring picked 98%.
     # ring_failures: the hand now makes up for the ring's place in it (off the axis the ring's way in 10 of 32
     # failures, 21 of 24 without), but the pinch lands twice as far off (10-11 mm at the entry, 6 without).
@@ -497,7 +497,8 @@ PROFILES = {
     ),
     # `cpu-4k-ring-warp`'s 150 episodes whole, plus `cpu-4k-ring-grasp`'s 150 from the pinch on: the approach of
     # the plain expert, the aim from an off-centre pinch of the grasp-miss one. Measured (QIL seed 1): inserted
-    # 14% (50 without the segments), ring picked 74%: the segments' first frames close the fingers off-centre.
+    # 14% (50 without the segments), ring picked 74%: the segments' first frames close the fingers off-centre,
+    # and where the ring is not picked the hand closed 18.8 mm off its centre (median).
     "cpu-4k-ring-pinch": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-pinch",
@@ -506,7 +507,8 @@ PROFILES = {
         pinch_segments_from=("cpu-4k-ring-grasp", "pinch"),
     ),
     # The same with the segments from the lift on (the ring held in the air): the closing only as the plain
-    # expert shows it.
+    # expert shows it. Measured (QIL seed 1): inserted 74% in both latent modes (50% without the segments; 19 / 7
+    # episodes, p 0.029), ring picked 92%; the hand makes up for the ring's place (off the axis its way in 13%).
     "cpu-4k-ring-lift": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-lift",

@@ -12,9 +12,9 @@ benchmarks profile `cpu-4k-ring-perturbed` recorded them).
 
 With grasp misses (``make_expert(env, grasp_misses=rng)``) its descent onto the ring ends up to 15 mm
 off the ring's centre along the finger pads, uniformly; it pinches there (the closing fingers centre the
-ring across them, not along them) and inserts all the same, the ring that far off the grip site. A
-policy's own pinch lands 0.5-17 mm off (a RingInsertion checkpoint of benchmarks profile `cpu-ring-warp`
-on 25 unseen layouts); the plain expert's ring sits at most 6 mm off.
+ring across them, not along them) and inserts all the same, the ring that far off the grip site. The
+plain expert's ring sits at most 6 mm off; policies trained on its demos lower theirs onto the peg 5.6-8.8
+mm off (median, 15-21 mm at most: benchmarks/README.md, "The ring's place in the hand").
 
 Without pauses (``make_expert(env, pauses=False)``) it skips ``align`` and ``align_low``, the 8-step
 re-aims in place over the peg: ``lower`` and ``insert`` re-aim at their start anyway (it still
