@@ -507,8 +507,9 @@ PROFILES = {
         pinch_segments_from=("cpu-4k-ring-grasp", "pinch"),
     ),
     # The same with the segments from the lift on (the ring held in the air): the closing only as the plain
-    # expert shows it. Measured (QIL seed 1): inserted 74% in both latent modes (50% without the segments; 19 / 7
-    # episodes, p 0.029), ring picked 92%; the hand makes up for the ring's place (off the axis its way in 13%).
+    # expert shows it. Measured (seeds 1, 2): inserted QIL 74, 42% in both latent modes (50, 30 without the
+    # segments; 34 / 16 episodes pooled, p 0.015), ACT 50, 34% (30, 42); ring picked QIL 92, 84%. The hand makes
+    # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without).
     "cpu-4k-ring-lift": replace(
         _RING_4K_RELATIVE,
         name="cpu-4k-ring-lift",
