@@ -67,7 +67,8 @@ def training_data(profile: Profile, task: str) -> Path:
     """The dataset root a profile trains `task` on: its demos, plus recovery episodes if it asks for them
     (on top of the source profile's own training data where `source.chains_data`, so recovery profiles
     chain DAgger iterations), or copies of the demos with the distractors redrawn, of their placing
-    segments, or moved to new layouts; and another profile's training data from the pinch on beside them."""
+    segments, or moved to new layouts; and another profile's training data from the pinch or the lift on
+    beside them."""
     if profile.pinch_segments_from:
         from pinch_segments import write_pinch_segments
 

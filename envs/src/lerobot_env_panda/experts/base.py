@@ -13,9 +13,10 @@ computed afresh, so the demos show the correction from off the nominal path that
 when it arrives there itself (the idea of noise-injected demos, DART, kept out of the contacts).
 
 A grasp-miss expert (built with a second generator, ``grasp_misses``) misses the end pose of each phase
-that has a ``grasp_miss`` half-width along the grip's x axis, across the finger pads: the fingers then
-pinch the object that far off its centre, and the phases after it aim from where it really sits in the
-hand. A policy's own pinch lands several mm off where the expert's does; these demos show what to do then.
+that has a ``grasp_miss`` half-width along the finger pads (the grip's x axis, across the fingers'
+travel): the fingers then pinch the object that far off its centre, and the phases after it aim from
+where it really sits in the hand. A policy's own pinch lands several mm off where the expert's does;
+these demos show what to do then.
 
 A phase marked ``pause`` only re-aims in place before the next move; an expert built with
 ``pauses=False`` leaves those phases out. The next move re-aims at its own start, so that expert
@@ -61,7 +62,7 @@ class Phase:
     target: Target
     gripper: float  # command at the end of the phase: 1 open, 0 closed
     miss: float = 0.0  # radius (m) of a perturbed expert's random horizontal miss of this phase's end pose
-    grasp_miss: float = 0.0  # half-width (m) of a grasp-miss expert's random miss across the finger pads
+    grasp_miss: float = 0.0  # half-width (m) of a grasp-miss expert's random miss along the finger pads
     pause: bool = False  # only re-aims in place before the next move: an expert without pauses skips it
 
 
