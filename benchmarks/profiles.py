@@ -235,6 +235,10 @@ _RING_4K_RELATIVE = replace(
     object_offsets=True,
 )
 
+# `_RING_4K_RELATIVE` on its demos and 4 copies of each moved to new layouts (`cpu-4k-ring-warp`), training seeds
+# 1, 2; the longer, grasp-miss and segment profiles vary it.
+_RING_4K_WARP = replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4)
+
 # One HG-DAgger iteration near the peg on top of the offsets: the 4000-step offsets checkpoint drives.
 _RING_RELATIVE_RECOVERY = replace(
     _CPU,
@@ -478,12 +482,12 @@ PROFILES = {
     # drifts where the 30 layouts leave gaps, and the expert's motion follows the two red objects alone.
     # Measured (seeds 1, 2): ring picked QIL 100, 90% (76, 82 without), ACT 96, 92% (76, 76); inserted QIL 50,
     # 30% (40, 32), ACT 30, 42% (28, 26) (benchmarks/README).
-    "cpu-4k-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4),
+    "cpu-4k-ring-warp": _RING_4K_WARP,
     # `cpu-4k-ring-warp` for the `cpu` profile's 12000 steps (checkpoints at 4000 and 8000 too): longer training
     # fits the placing frames closer (fit_error: 5.2 -> 3.7 mm sideways for QIL) but over-fitted the 30 layouts'
     # aim before; with 150 layouts to fit, does it still? Measured (seeds 1, 2): inserted QIL 44, 40% (50, 30
     # at 4000 steps), ACT 52, 42% (30, 42); ring picked 98-100%.
-    "cpu-ring-warp": replace(_RING_4K_RELATIVE, name="cpu-ring-warp", steps=12000, train_seeds=(1, 2), warp_copies=4),
+    "cpu-ring-warp": replace(_RING_4K_WARP, name="cpu-ring-warp", steps=12000),
     # `cpu-4k-ring-warp` on demos by the expert that pinches the ring up to 15 mm off its centre along the finger
     # pads and aims from where it sits (`lerobot-panda-record --grasp-misses`), then the same 4 moved copies. In
     # `cpu-ring-warp`'s closed-loop episodes the ring reaches the peg 5.6-8.8 mm off the grip site (median),
@@ -492,30 +496,20 @@ PROFILES = {
     # Measured (QIL seed 1): inserted 38% in both latent modes (50% without the misses), ring picked 98%.
     # ring_failures: the hand now makes up for the ring's place in it (off the axis the ring's way in 10 of 32
     # failures, 21 of 24 without), but the pinch lands twice as far off (10-11 mm at the entry, 6 without).
-    "cpu-4k-ring-grasp": replace(
-        _RING_4K_RELATIVE, name="cpu-4k-ring-grasp", train_seeds=(1, 2), warp_copies=4, grasp_misses=True
-    ),
+    "cpu-4k-ring-grasp": replace(_RING_4K_WARP, name="cpu-4k-ring-grasp", grasp_misses=True),
     # `cpu-4k-ring-warp`'s 150 episodes whole, plus `cpu-4k-ring-grasp`'s 150 from the pinch on: the approach of
     # the plain expert, the aim from an off-centre pinch of the grasp-miss one. Measured (QIL seed 1): inserted
     # 14% (50 without the segments), ring picked 74%: the segments' first frames close the fingers off-centre,
     # and where the ring is not picked the hand closed 18.8 mm off its centre (median).
     "cpu-4k-ring-pinch": replace(
-        _RING_4K_RELATIVE,
-        name="cpu-4k-ring-pinch",
-        train_seeds=(1, 2),
-        warp_copies=4,
-        pinch_segments_from=("cpu-4k-ring-grasp", "pinch"),
+        _RING_4K_WARP, name="cpu-4k-ring-pinch", pinch_segments_from=("cpu-4k-ring-grasp", "pinch")
     ),
     # The same with the segments from the lift on (the ring held in the air): the closing only as the plain
     # expert shows it. Measured (seeds 1, 2): inserted QIL 74, 42% in both latent modes (50, 30 without the
     # segments; 34 / 16 episodes pooled, p 0.015), ACT 50, 34% (30, 42); ring picked QIL 92, 84%. The hand makes
     # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without).
     "cpu-4k-ring-lift": replace(
-        _RING_4K_RELATIVE,
-        name="cpu-4k-ring-lift",
-        train_seeds=(1, 2),
-        warp_copies=4,
-        pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
+        _RING_4K_WARP, name="cpu-4k-ring-lift", pinch_segments_from=("cpu-4k-ring-grasp", "lift")
     ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an

@@ -75,8 +75,7 @@ def training_data(profile: Profile, task: str) -> Path:
         source, start = profile.pinch_segments_from
         base = training_data(replace(profile, pinch_segments_from=None), task)
         other = training_data(PROFILES[source], task)
-        suffix = "_pinch" if start == "pinch" else f"_{start}"
-        return made_beside(base, suffix, partial(write_pinch_segments, other=other, start=start))
+        return made_beside(base, f"_{start}", partial(write_pinch_segments, other=other, start=start))
     if profile.placing_copies:
         from placing_copies import write_placing_copies
 
