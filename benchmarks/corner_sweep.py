@@ -26,11 +26,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
-from grasp_points import CLOSED  # noqa: E402
 from lerobot_env_panda.experts.base import nearest_yaw  # noqa: E402
 from lerobot_env_panda.scene import GRIP_SITE  # noqa: E402
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import RING_ROW_Y  # noqa: E402
+from measure import CLOSED  # noqa: E402
 from pick_coverage import in_corner  # noqa: E402
 from report import mcnemar_p  # noqa: E402
 from ring_arrangements import EVAL_SEED, HERE, TASK, layout  # noqa: E402

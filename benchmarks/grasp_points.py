@@ -25,12 +25,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 register_third_party_plugins()
+from measure import CLOSED  # noqa: E402
 from rollout import ensembled_overrides, roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
 EVAL_SEED, DEMO_SEEDS = 100_000, 30
-CLOSED = 0.5  # gripper command below this closes the fingers
 
 
 def first_states(seeds: range, sort_distractors: bool) -> dict[int, tuple[np.ndarray, np.ndarray]]:

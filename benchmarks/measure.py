@@ -27,6 +27,7 @@ ENV = {
 # step vs 190 ms with 2 threads), and two processes never fight over threads (which slows torch by 2-5x).
 ENV.setdefault("OMP_NUM_THREADS", "1")
 PSS_EVERY = 10  # run_tracked reads PSS every 10th sample (2 s)
+CLOSED = 0.5  # a panda gripper command (0 closed, 1 open) below this closes the fingers
 
 
 def record_expert_demos(

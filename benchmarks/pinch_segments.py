@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 from demo_copies import read_episodes, write_episodes
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from measure import CLOSED
 from tqdm import tqdm
 
-CLOSED = 0.5  # a gripper command below this closes the fingers
 LIFTED_Z = 0.05  # m: the ring's centre this high is off the table (it rests at 8 mm)
 LIFT_START_Z = 0.02  # m: a segment `--start lift` begins with the ring's centre this high, held in the air
 STARTS = ("pinch", "lift")

@@ -41,12 +41,11 @@ from lerobot_env_panda.experts.ring_insertion import GRASP_Z, ring_insertion_pha
 from lerobot_env_panda.panda_env import CONTROL_HZ  # noqa: E402
 from lerobot_env_panda.record import ROBOT_TYPE, dataset_features, play  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT  # noqa: E402
-from measure import checkpoint_offsets  # noqa: E402
+from measure import CLOSED, checkpoint_offsets  # noqa: E402
 from rollout import roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
-CLOSED = 0.5  # gripper command below this closes the fingers
 NEAR_AXIS = 0.03  # hand over only a ring within this horizontal distance (m) of the peg's axis
 NEAR_RING = 0.05  # ... or an open hand within this horizontal distance (m) of the ring
 GRASP_HANDOVER_Z = GRASP_Z + 0.06  # ... once the hand is down to this height (m), high enough to move sideways

@@ -54,13 +54,13 @@ from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
     RING_INNER,
     RingInsertion,
 )
+from measure import CLOSED  # noqa: E402
 from rollout import roll_out_sets, steps  # noqa: E402
 
 HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
 OUTCOMES = ("inserted", "not picked", "held at time-out", "stuck on the peg", "dropped off the peg")
 CLEARANCE_MM = 1000 * (RING_INNER - PEG_RADIUS)
-CLOSED = 0.5  # gripper command below this closes the fingers
 IN_MOUTH_MM = -1.0  # a held ring's bottom this far below the peg top (mm) is around the peg, not on its top
 
 
@@ -134,6 +134,7 @@ def summary(episodes: list[dict]) -> dict:
     entry = [e["entry_offset_mm"] for e in episodes if e["entry_offset_mm"] is not None]
     best = [e["best_offset_mm"] for e in episodes if e["best_offset_mm"] is not None]
     ends = [e["held_path"][-1] for e in episodes if e["outcome"] == "held at time-out" and e["held_path"]]
+    inserted, failed = entered(episodes, True), entered(episodes, False)
     return {
         "episodes": len(episodes),
         "outcomes": {o: counts[o] for o in OUTCOMES},
@@ -145,14 +146,14 @@ def summary(episodes: list[dict]) -> dict:
         "held_around_peg": sum(o < 1000 * RING_INNER and a < IN_MOUTH_MM for o, a in ends),
         **{
             f"in_hand_mm_median_{kind}": _stat([e["in_hand_mm"] for e in split], 50)
-            for kind, split in (("inserted", entered(episodes, True)), ("failed", entered(episodes, False)))
+            for kind, split in (("inserted", inserted), ("failed", failed))
         },
         **{
             f"pinch_mm_median_{kind}": _stat(pinches(episodes, picked), 50)
             for kind, picked in (("picked", True), ("not_picked", False))
         },
-        "hand_adds_inserted": sum(e["hand_adds"] for e in entered(episodes, True)),
-        "hand_adds_failed": sum(e["hand_adds"] for e in entered(episodes, False)),
+        "hand_adds_inserted": sum(e["hand_adds"] for e in inserted),
+        "hand_adds_failed": sum(e["hand_adds"] for e in failed),
     }
 
 

@@ -32,6 +32,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
 from lerobot_env_panda.panda_env import HOME_QPOS
 from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SEGMENTS, RING_SLOTS_X, STAND_ROW_Y
+from measure import CLOSED
 from tqdm import tqdm
 
 PERIOD = 2 * np.pi / RING_SEGMENTS  # the ring looks the same every 30 deg
@@ -106,7 +107,7 @@ class Warp:
         n, env_state = self.names, episode[OBS_ENV_STATE].astype(float)
         ring0 = env_state[0, n.index("red_ring_pos_x") :][:2].copy()
         stand = env_state[0, n.index("red_stand_pos_x") :][:2].copy()
-        closed = np.flatnonzero(episode[ACTION][:, 7] < 0.5)
+        closed = np.flatnonzero(episode[ACTION][:, 7] < CLOSED)
         if not len(closed):
             raise SystemExit("an episode never closes the gripper: not a finished RingInsertion demo")
         state, action = episode[OBS_STATE].astype(float), episode[ACTION].astype(float)
