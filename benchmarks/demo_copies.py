@@ -39,7 +39,10 @@ def parse_copies_args(parser: argparse.ArgumentParser) -> argparse.Namespace:
 
 def read_episodes(demos: Path) -> tuple[LeRobotDataset, list[str], list[dict[str, np.ndarray]]]:
     """The dataset, its float32 feature keys and one {key: (frames, dims) array} per episode.
-    Refuses a dataset of several tasks: the copies are written under its one task."""
+    Refuses a dataset of several tasks: the copies are written under its one task, and a root that is not a
+    dataset, which LeRobot would otherwise look for on the Hub."""
+    if not (Path(demos) / "meta" / "info.json").is_file():
+        raise SystemExit(f"{demos} is not a LeRobotDataset root (no meta/info.json)")
     source = LeRobotDataset("local/demos", root=demos)
     if len(source.meta.tasks) != 1:
         raise SystemExit(f"{demos} holds {len(source.meta.tasks)} tasks: the copies need demos of one")

@@ -1,4 +1,5 @@
-"""demo_copies.py's shared command line of the copy scripts: an existing output root is refused before any work."""
+"""demo_copies.py's shared command line of the copy scripts: an existing output root is refused before any work,
+and so is a demos root that is not a dataset."""
 
 import sys
 
@@ -19,3 +20,12 @@ def test_an_existing_out_root_is_refused_and_left_as_it_was(tmp_path, monkeypatc
     monkeypatch.setattr(sys, "argv", ["x", "--demos", "d", "--out", str(tmp_path / "new")])
     args = parse_copies_args(parser)
     assert (args.copies, args.out) == (4, tmp_path / "new")
+
+
+def test_a_root_that_is_not_a_dataset_is_refused_without_a_hub_lookup(tmp_path):
+    from demo_copies import read_episodes
+
+    (tmp_path / "empty").mkdir()
+    for root in (tmp_path / "missing", tmp_path / "empty"):
+        with pytest.raises(SystemExit, match="is not a LeRobotDataset root"):
+            read_episodes(root)
