@@ -509,7 +509,20 @@ PROFILES = {
     # segments; 34 / 16 episodes pooled, p 0.015), ACT 50, 34% (30, 42); ring picked QIL 92, 84%. The hand makes
     # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without).
     "cpu-4k-ring-lift": replace(
-        _RING_4K_WARP, name="cpu-4k-ring-lift", pinch_segments_from=("cpu-4k-ring-grasp", "lift")
+        _RING_4K_WARP,
+        name="cpu-4k-ring-lift",
+        train_seeds=(1, 2, 3),
+        pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
+    ),
+    # `cpu-4k-ring-lift` for the `cpu` profile's 12000 steps: the remaining misses enter a couple of mm beyond the
+    # 4.5 mm clearance, and longer training fitted the placing frames closer before (fit_error 5.2 -> 3.7 mm);
+    # does it now that the hand makes up for the ring's place in it?
+    "cpu-ring-lift": replace(
+        _RING_4K_WARP,
+        name="cpu-ring-lift",
+        steps=12000,
+        train_seeds=(1,),
+        pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
     ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
