@@ -507,7 +507,8 @@ PROFILES = {
     # The same with the segments from the lift on (the ring held in the air): the closing only as the plain
     # expert shows it. Measured (seeds 1, 2): inserted QIL 74, 42% in both latent modes (50, 30 without the
     # segments; 34 / 16 episodes pooled, p 0.015), ACT 50, 34% (30, 42); ring picked QIL 92, 84%. The hand makes
-    # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without).
+    # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without). Seed 3: QIL
+    # 38%, ACT 60%, so over three seeds QIL 51 +- 20, ACT 48 +- 13 (41 / 36 episodes, p 0.65): level.
     "cpu-4k-ring-lift": replace(
         _RING_4K_WARP,
         name="cpu-4k-ring-lift",
