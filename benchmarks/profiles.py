@@ -518,7 +518,8 @@ PROFILES = {
     # `cpu-4k-ring-lift` for the `cpu` profile's 12000 steps: the remaining misses enter a couple of mm beyond the
     # 4.5 mm clearance, and longer training fitted the placing frames closer before (fit_error 5.2 -> 3.7 mm);
     # does it now that the hand makes up for the ring's place in it? Measured (seed 1): inserted QIL 64 / 66%
-    # (74 at 4000 steps), ACT 74% (50); ring picked 96, 100%. QIL vs ACT 6 / 11 episodes (p 0.33).
+    # (74 at 4000 steps), ACT 74% (50); ring picked 96, 100%. QIL vs ACT 6 / 11 episodes (p 0.33). QIL's own
+    # pinch loosens with the longer training (first closed 10.9 mm off the ring's centre, 5.4 at 4000 steps).
     "cpu-ring-lift": replace(
         _RING_4K_WARP,
         name="cpu-ring-lift",
