@@ -238,6 +238,13 @@ _RING_4K_RELATIVE = replace(
 # `_RING_4K_RELATIVE` on its demos and 4 copies of each moved to new layouts (`cpu-4k-ring-warp`), training seeds
 # 1, 2; the longer, grasp-miss and segment profiles vary it.
 _RING_4K_WARP = replace(_RING_4K_RELATIVE, name="cpu-4k-ring-warp", train_seeds=(1, 2), warp_copies=4)
+# The moved copies plus the grasp-miss expert's from the lift on (`cpu-4k-ring-lift`, below)
+_RING_4K_LIFT = replace(
+    _RING_4K_WARP,
+    name="cpu-4k-ring-lift",
+    train_seeds=(1, 2, 3),
+    pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
+)
 
 # One HG-DAgger iteration near the peg on top of the offsets: the 4000-step offsets checkpoint drives.
 _RING_RELATIVE_RECOVERY = replace(
@@ -509,24 +516,13 @@ PROFILES = {
     # segments; 34 / 16 episodes pooled, p 0.015), ACT 50, 34% (30, 42); ring picked QIL 92, 84%. The hand makes
     # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without). Seed 3: QIL
     # 38%, ACT 60%, so over three seeds QIL 51 +- 20, ACT 48 +- 13 (41 / 36 episodes, p 0.65): level.
-    "cpu-4k-ring-lift": replace(
-        _RING_4K_WARP,
-        name="cpu-4k-ring-lift",
-        train_seeds=(1, 2, 3),
-        pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
-    ),
+    "cpu-4k-ring-lift": _RING_4K_LIFT,
     # `cpu-4k-ring-lift` for the `cpu` profile's 12000 steps: the remaining misses enter a couple of mm beyond the
     # 4.5 mm clearance, and longer training fitted the placing frames closer before (fit_error 5.2 -> 3.7 mm);
     # does it now that the hand makes up for the ring's place in it? Measured (seed 1): inserted QIL 64 / 66%
     # (74 at 4000 steps), ACT 74% (50); ring picked 96, 100%. QIL vs ACT 6 / 11 episodes (p 0.33). QIL's own
     # pinch loosens with the longer training (first closed 10.9 mm off the ring's centre, 5.4 at 4000 steps).
-    "cpu-ring-lift": replace(
-        _RING_4K_WARP,
-        name="cpu-ring-lift",
-        steps=12000,
-        train_seeds=(1,),
-        pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
-    ),
+    "cpu-ring-lift": replace(_RING_4K_LIFT, name="cpu-ring-lift", steps=12000, train_seeds=(1,)),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured
