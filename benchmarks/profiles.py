@@ -522,7 +522,8 @@ PROFILES = {
     # does it now that the hand makes up for the ring's place in it? Measured (seed 1): inserted QIL 64 / 66%
     # (74 at 4000 steps), ACT 74% (50); ring picked 96, 100%. QIL vs ACT 6 / 11 episodes (p 0.33). QIL's own
     # pinch loosens with the longer training (first closed 10.9 mm off the ring's centre, 5.4 at 4000 steps).
-    "cpu-ring-lift": replace(_RING_4K_LIFT, name="cpu-ring-lift", steps=12000, train_seeds=(1,)),
+    # Seed 2: does QIL's 4000-step peak on seed 1 (74, 60, 64% at 4000, 8000, 12000) repeat?
+    "cpu-ring-lift": replace(_RING_4K_LIFT, name="cpu-ring-lift", steps=12000, train_seeds=(1, 2)),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured
@@ -646,8 +647,9 @@ PROFILES = {
     # cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
     # 30 layouts misplace the cube by 1-3 cm on new ones. Training seeds 2 and 3, as `cpu-demo-nodropout`
     # (ACT 86, 76%) and `cpu-demo-dropout0` (QIL 88, 90%).
+    # Seed 1 added: does QIL's 95% hold over three training seeds?
     "cpu-demo-relative": _with_shared_arg(
-        _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True
+        _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True, train_seeds=(1, 2, 3)
     ),
     # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 96, 94%) on the other two tasks,
     # StackCubes pooled from it: the configuration a user copies, measured on the whole suite. Training seed 2.
