@@ -647,7 +647,8 @@ PROFILES = {
     # cube's offsets from the grip site and from its stacked pose. Without them, policies trained on
     # 30 layouts misplace the cube by 1-3 cm on new ones. Training seeds 2 and 3, as `cpu-demo-nodropout`
     # (ACT 86, 76%) and `cpu-demo-dropout0` (QIL 88, 90%).
-    # Seed 1 added: does QIL's 95% hold over three training seeds?
+    # Seed 1 added: does QIL's 95% hold over three training seeds? Measured: QIL 92%, ACT 96% (0 / 2 episodes),
+    # so over seeds 1-3 QIL 94 +- 2, ACT 94 +- 3 (4 / 4 episodes, p 1): level, one point short of 95.
     "cpu-demo-relative": _with_shared_arg(
         _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True, train_seeds=(1, 2, 3)
     ),

@@ -28,7 +28,7 @@ OBS_TYPE = "state"
 # environment_state also holds the red cube's offsets from the grip site and from its stacked pose (7 -> 13
 # dims): the policy then need not derive where the gripper is from the joint angles before it can aim.
 # On this configuration QIL stacked 96 and 94% with them on training seeds 2 and 3, 88 and 90% without
-# (benchmarks/README, "Object offsets in the observation").
+# (benchmarks/README, "Object offsets in the observation"); 92% on seed 1, ACT 94% over the three seeds.
 ENV_ARGS = [f"--env.task={TASK}", f"--env.obs_type={OBS_TYPE}", "--env.object_offsets=true"]
 POLICY_ARGS = [
     "--policy.type=qil",
