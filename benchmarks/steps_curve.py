@@ -1,6 +1,7 @@
 """Success vs training steps, chunked vs temporally ensembled execution, QIL beside ACT.
 
     python benchmarks/steps_curve.py --profile cpu --task StackCubes-v0 [--policies qil] [--variants ensemble]
+        [--seed 2]
 
 Evaluates every checkpoint of the profile's training runs (one every `save_freq` steps; trained by
 `make bench` through lerobot-train, or here if it has not run yet) with lerobot-eval on the profile's
@@ -8,7 +9,8 @@ evaluation seeds in two ways: `chunks` (each chunk's `n_action_steps` executed o
 (a new chunk every step, overlapping chunks averaged: ACT's temporal ensembling with its paper's
 coefficient 0.01). QIL runs at its default `latent_source`. Each evaluation is cached beside its run
 (`benchmarks/runs/<profile>/<task>/<policy>_seed<seed>/curve/`), so an interrupted run resumes; results
-go to `benchmarks/results/steps_curve_<profile>_<task>.{json,md,png}`.
+go to `benchmarks/results/steps_curve_<profile>_<task>.{json,md,png}` (`..._seed<seed>` for a training seed other
+than the profile's first).
 """
 
 import argparse
@@ -31,8 +33,7 @@ VARIANTS = {
 }
 
 
-def curve(profile, task: str, policy: str, data: Path, variants: list[str]) -> list[dict]:
-    seed = profile.train_seeds[0]
+def curve(profile, task: str, policy: str, seed: int, data: Path, variants: list[str]) -> list[dict]:
     train(profile, task, policy, seed, data)
     run_dir = run_path(profile, task, policy, seed)
     points = []
@@ -48,12 +49,12 @@ def curve(profile, task: str, policy: str, data: Path, variants: list[str]) -> l
     return points
 
 
-def markdown(profile, task: str, points: list[dict], machine_info: dict) -> str:
+def markdown(profile, task: str, seed: int, points: list[dict], machine_info: dict) -> str:
     chunked = next(a for a in profile.shared_args if a.startswith("--policy.n_action_steps="))
     step_list = sorted({p["step"] for p in points})
     lines = [
         f"### Success vs training steps: `{profile.name}` profile, {task}, {profile.n_demos} demos, "
-        f"batch {profile.batch_size}, {profile.eval_episodes} eval episodes",
+        f"batch {profile.batch_size}, training seed {seed}, {profile.eval_episodes} eval episodes",
         "",
         f"Machine: {machine_info['cores']} cores, {machine_info['memory_gb']} GB, {machine_info['cpu']}. "
         f"`chunks`: {chunked.removeprefix('--policy.')}; "
@@ -99,19 +100,24 @@ def main() -> None:
     parser.add_argument("--task", default="StackCubes-v0")
     parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
     parser.add_argument("--variants", nargs="*", choices=VARIANTS, default=list(VARIANTS), help="executions to run")
+    parser.add_argument("--seed", type=int, help="training seed (default: the profile's first)")
     args = parser.parse_args()
     profile = PROFILES[args.profile]
+    seed = profile.train_seeds[0] if args.seed is None else args.seed
+    if seed not in profile.train_seeds:
+        parser.error(f"profile {profile.name!r} trains seeds {list(profile.train_seeds)}, not {seed}")
     if args.task not in profile.tasks:
         parser.error(f"task {args.task!r} is not in profile {profile.name!r}: {profile.tasks}")
     if not profile.save_freq or profile.steps % profile.save_freq:
         parser.error(f"profile {profile.name!r} keeps no checkpoints to compare (save_freq={profile.save_freq})")
     data = record_demos(profile, args.task)
-    points = [p for policy in args.policies for p in curve(profile, args.task, policy, data, args.variants)]
-    out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}"
+    points = [p for policy in args.policies for p in curve(profile, args.task, policy, seed, data, args.variants)]
+    suffix = "" if seed == profile.train_seeds[0] else f"_seed{seed}"  # the first seed's files keep their names
+    out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}{suffix}"
     info = machine()
     out.with_suffix(".json").write_text(json.dumps({"machine": info, "points": points}, indent=1))
-    out.with_suffix(".md").write_text(markdown(profile, args.task, points, info))
-    figure(points, out.with_suffix(".png"), f"{args.task}, {profile.name} profile")
+    out.with_suffix(".md").write_text(markdown(profile, args.task, seed, points, info))
+    figure(points, out.with_suffix(".png"), f"{args.task}, {profile.name} profile, training seed {seed}")
     print(out.with_suffix(".md").read_text())
 
 
