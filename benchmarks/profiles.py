@@ -653,7 +653,7 @@ PROFILES = {
     "cpu-demo-relative": _with_shared_arg(
         _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True, train_seeds=(1, 2, 3)
     ),
-    # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 96, 94%) on the other two tasks,
+    # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 94 +- 2) on the other two tasks,
     # StackCubes pooled from it: the configuration a user copies, measured on the whole suite. Training seed 2.
     # Measured: BoxLid 100% for both; RingInsertion QIL 14%, ACT 18% (`cpu-4k-ring-relative` seed 2: 32, 26%).
     "cpu-demo-relative-all": _with_shared_arg(
@@ -661,7 +661,7 @@ PROFILES = {
         *_NO_DROPOUT,
         name="cpu-demo-relative-all",
         tasks=TASKS[1:],
-        train_seeds=(2,),
+        train_seeds=(1, 2),
         qil_args=_QIL,
         object_offsets=True,
         seeds_from=("cpu-demo-relative",),

@@ -3,12 +3,15 @@
 import sys
 
 import pytest
+from profiles import PROFILES
 from steps_curve import main
 
 
 def test_a_seed_the_profile_does_not_train_is_refused(monkeypatch, capsys):
-    args = ["steps_curve.py", "--profile", "cpu-ring-lift", "--task", "RingInsertion-v0", "--seed", "7"]
+    seeds = list(PROFILES["cpu-ring-lift"].train_seeds)
+    untrained = max(seeds) + 1
+    args = ["steps_curve.py", "--profile", "cpu-ring-lift", "--task", "RingInsertion-v0", "--seed", str(untrained)]
     monkeypatch.setattr(sys, "argv", args)
     with pytest.raises(SystemExit):
         main()
-    assert "trains seeds [1, 2], not 7" in capsys.readouterr().err
+    assert f"trains seeds {seeds}, not {untrained}" in capsys.readouterr().err
