@@ -270,7 +270,7 @@ def trains(profile: Profile, owner: Profile) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
-    parser.add_argument("--tasks", nargs="*", help="subset of the profile's tasks")
+    parser.add_argument("--tasks", nargs="*", help="run only these of the profile's tasks (the report lists all)")
     parser.add_argument("--policies", nargs="*", choices=POLICIES, default=POLICIES)
     parser.add_argument(
         "--seeds", nargs="*", type=int, help="run only these of the profile's training seeds (the report lists all)"
@@ -292,10 +292,11 @@ def main() -> None:
         if not torch.cuda.is_available():
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
-    # the report covers both policies whichever --policies trains, so it never drops the other's rows
-    for owner, task, policy, seed in planned_runs(profile, args.tasks or report_tasks(profile), POLICIES):
+    # the report covers every task, policy and seed whichever of them this call trains, so it never drops rows
+    for owner, task, policy, seed in planned_runs(profile, report_tasks(profile), POLICIES):
         if (
             policy in args.policies
+            and task in (args.tasks or report_tasks(profile))
             and trains(profile, owner)
             and not args.report_only
             and seed in (args.seeds or profile.train_seeds)

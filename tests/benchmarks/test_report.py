@@ -247,3 +247,20 @@ def test_the_report_heading_names_what_the_profile_trains_on(profile, data):
     report = import_module("report")
     heading = report.markdown(report.PROFILES[profile], [], _MACHINE, []).splitlines()[0]
     assert f"observations, {data}4000 steps" in heading
+
+
+def test_a_run_of_some_tasks_keeps_the_other_tasks_rows_in_the_report(tmp_path, monkeypatch):
+    bench = import_module("run_benchmark")
+    monkeypatch.setattr(bench, "HERE", tmp_path)
+    profile = replace(bench.PROFILES["cpu"], name="two-tasks", tasks=("StackCubes-v0", "BoxLid-v0"), seeds_from=())
+    monkeypatch.setitem(bench.PROFILES, "two-tasks", profile)
+    run = bench.run_path(profile, "StackCubes-v0", "act", 1)
+    run.mkdir(parents=True)
+    (run / "result.json").write_text(json.dumps(_result(1, 30)))
+    monkeypatch.setattr(
+        sys, "argv", ["run_benchmark.py", "--profile", "two-tasks", "--tasks", "BoxLid-v0", "--report-only"]
+    )
+    bench.main()
+    report = (tmp_path / "results" / "two-tasks.md").read_text()
+    assert "| StackCubes-v0 | act |" in report  # the task this call did not name
+    assert "BoxLid-v0 act seed 1" in report  # listed under "Not run yet"
