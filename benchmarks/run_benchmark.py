@@ -267,6 +267,12 @@ def trains(profile: Profile, owner: Profile) -> bool:
     return owner is profile or owner.name == profile.act_from
 
 
+def check_seeds(profile: Profile, seeds) -> None:
+    """Exit naming the profile's training seeds if `seeds` holds any other."""
+    if unknown := set(seeds) - set(profile.train_seeds):
+        sys.exit(f"profile {profile.name!r} trains seeds {list(profile.train_seeds)}, not {sorted(unknown)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
@@ -282,10 +288,10 @@ def main() -> None:
     )
     args = parser.parse_args()
     profile = PROFILES[args.profile]
-    if unknown := set(args.seeds or ()) - set(profile.train_seeds):
-        sys.exit(f"profile {profile.name!r} trains seeds {list(profile.train_seeds)}, not {sorted(unknown)}")
-    if unknown := set(args.tasks or ()) - set(report_tasks(profile)):
-        sys.exit(f"profile {profile.name!r} reports tasks {report_tasks(profile)}, not {sorted(unknown)}")
+    check_seeds(profile, args.seeds or ())
+    tasks = report_tasks(profile)
+    if unknown := set(args.tasks or ()) - set(tasks):
+        sys.exit(f"profile {profile.name!r} reports tasks {tasks}, not {sorted(unknown)}")
     if profile.device == "cuda" and not args.report_only:
         import torch
 
@@ -293,10 +299,10 @@ def main() -> None:
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
     # the report covers every task, policy and seed whichever of them this call trains, so it never drops rows
-    for owner, task, policy, seed in planned_runs(profile, report_tasks(profile), POLICIES):
+    for owner, task, policy, seed in planned_runs(profile, tasks, POLICIES):
         if (
             policy in args.policies
-            and task in (args.tasks or report_tasks(profile))
+            and task in (args.tasks or tasks)
             and trains(profile, owner)
             and not args.report_only
             and seed in (args.seeds or profile.train_seeds)

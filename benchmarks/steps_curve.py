@@ -25,7 +25,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from profiles import PROFILES  # noqa: E402
 from report import _rate  # noqa: E402
-from run_benchmark import HERE, POLICIES, cached, evaluate, machine, record_demos, run_path, train  # noqa: E402
+from run_benchmark import (  # noqa: E402
+    HERE,
+    POLICIES,
+    cached,
+    check_seeds,
+    evaluate,
+    machine,
+    record_demos,
+    run_path,
+    train,
+)
 
 VARIANTS = {
     "chunks": {},
@@ -104,8 +114,7 @@ def main() -> None:
     args = parser.parse_args()
     profile = PROFILES[args.profile]
     seed = profile.train_seeds[0] if args.seed is None else args.seed
-    if seed not in profile.train_seeds:
-        parser.error(f"profile {profile.name!r} trains seeds {list(profile.train_seeds)}, not {seed}")
+    check_seeds(profile, [seed])
     if args.task not in profile.tasks:
         parser.error(f"task {args.task!r} is not in profile {profile.name!r}: {profile.tasks}")
     if not profile.save_freq or profile.steps % profile.save_freq:
