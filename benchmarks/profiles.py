@@ -657,7 +657,7 @@ PROFILES = {
     # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 94 +- 2) on the other two tasks,
     # StackCubes pooled from it: the configuration a user copies, measured on the whole suite. Training seed 2.
     # Measured: BoxLid 100% for both; RingInsertion QIL 14%, ACT 18% (`cpu-4k-ring-relative` seed 2: 32, 26%).
-    # RingInsertion's seed 1, later: QIL 20%, ACT 24% (40, 28%); BoxLid's seed 1 not run.
+    # RingInsertion's seed 1, later: QIL 20%, ACT 24% (40, 28%); BoxLid's seed 1: 100% for both.
     "cpu-demo-relative-all": _with_shared_arg(
         _DEMO,
         *_NO_DROPOUT,
