@@ -524,7 +524,8 @@ PROFILES = {
     # pinch loosens with the longer training (first closed 10.9 mm off the ring's centre, 5.4 at 4000 steps).
     # Seed 2: does QIL's 4000-step peak on seed 1 (74, 60, 64% at 4000, 8000, 12000) repeat? Measured: no; QIL
     # 42, 66, 54%, ACT 34, 32, 60%, and QIL's pinch stays tight (5.1 mm). Seeds 1, 2: QIL 59 +- 7, ACT 67 +- 10.
-    # Seed 3: QIL 62%, ACT 48%, so over three seeds QIL 60 +- 5, ACT 61 +- 13 (27 / 28 episodes, p 1): level.
+    # Seed 3: QIL 62%, ACT 48%, so over three seeds QIL 60 +- 5, ACT 61 +- 13 (27 / 28 episodes, p 1): level;
+    # its checkpoints QIL 38, 68, 62%, ACT 60, 30, 48%: no best length repeats across the seeds.
     "cpu-ring-lift": replace(_RING_4K_LIFT, name="cpu-ring-lift", steps=12000, train_seeds=(1, 2, 3)),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
