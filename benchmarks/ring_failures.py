@@ -20,7 +20,9 @@ the offset into where the ring sits in the hand (`in_hand_mm`, from the grip sit
 (`hand_mm`, the grip site from the peg's axis), and whether the hand is off the axis the same way the ring
 sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error
 instead of making up for it), and where the hand first closed (`pinch_mm`: the grip site's horizontal
-distance from the ring's centre at the first step commanding the gripper closed). Results in
+distance from the ring's centre at the first step commanding the gripper closed). From the best aim to
+the entry it splits the ring's move the same way (`descent_split`): did the hand carry it off the axis, or
+did it shift in the fingers? Results in
 `benchmarks/results/ring_failures_<name>.{json,md,png}`.
 
 `--peg-nose MM` asks what a more forgiving stand would give the same checkpoint: every peg gets a
@@ -61,6 +63,7 @@ HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
 OUTCOMES = ("inserted", "not picked", "held at time-out", "stuck on the peg", "dropped off the peg")
 CLEARANCE_MM = 1000 * (RING_INNER - PEG_RADIUS)
+DESCENT_KEYS = ("best_above_mm", *(f"descent_{p}{o}_mm" for p in ("hand", "in_hand") for o in ("", "_out")))
 IN_MOUTH_MM = -1.0  # a held ring's bottom this far below the peg top (mm) is around the peg, not on its top
 
 
@@ -85,6 +88,7 @@ def nosed_task(nose: float) -> str:
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
     path, entry, best, info, state, action, split, pinch = [], None, None, {}, {}, None, {}, None
+    best_split = None
     for action, info, state, _ in steps(policy, pre, post, env, seed):
         if pinch is None and action[-1] < CLOSED:
             pinch = round(1000 * float(np.linalg.norm(state["grip_pos"][:2] - state["ring_pos"][:2])), 2)
@@ -93,15 +97,17 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         if not (info["subtasks"]["ring_picked"] and action[-1] < CLOSED):
             continue
         path.append((round(offset, 2), round(above, 2)))
+        in_hand, hand = (state["ring_pos"] - state["grip_pos"])[:2], (state["grip_pos"] - state["peg_pos"])[:2]
         if above > 0:
-            best = offset if best is None else min(best, offset)
+            if best is None or offset < best:
+                best, best_split = offset, (in_hand, hand, above)
         elif entry is None and len(path) > 1 and path[-2][1] > 0:
             entry = offset
-            in_hand, hand = (state["ring_pos"] - state["grip_pos"])[:2], (state["grip_pos"] - state["peg_pos"])[:2]
             split = {
                 "in_hand_mm": round(1000 * float(np.linalg.norm(in_hand)), 2),
                 "hand_mm": round(1000 * float(np.linalg.norm(hand)), 2),
                 "hand_adds": bool(in_hand @ hand > 0),
+                **(descent_split(best_split, in_hand, hand) if best is not None else {}),
             }
     final_offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
     if info["is_success"]:
@@ -123,6 +129,22 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         "pinch_mm": pinch,
         **split,
     }
+
+
+def descent_split(best: tuple, in_hand: np.ndarray, hand: np.ndarray) -> dict:
+    """From the best aim above the peg's top to the entry, what moved the ring off the axis: the hand
+    (`descent_hand_mm`, the grip site's horizontal move relative to the peg) or the ring in the hand
+    (`descent_in_hand_mm`, its move relative to the grip site), and how much of each went outwards along
+    the ring's offset at the entry (`*_out_mm`: the move's component on that unit vector; the two add up
+    to the ring's own outward move); `best_above_mm` is how high the ring's bottom was at the best aim."""
+    best_in_hand, best_hand, above = best
+    moves = {"hand": hand - best_hand, "in_hand": in_hand - best_in_hand}
+    out = (in_hand + hand) / max(float(np.linalg.norm(in_hand + hand)), 1e-9)
+    split = {"best_above_mm": round(above, 2)}
+    for part, move in moves.items():
+        split[f"descent_{part}_mm"] = round(1000 * float(np.linalg.norm(move)), 2)
+        split[f"descent_{part}_out_mm"] = round(1000 * float(move @ out), 2)
+    return split
 
 
 def _stat(values: list[float], q: float) -> float | None:
@@ -154,6 +176,13 @@ def summary(episodes: list[dict]) -> dict:
         },
         "hand_adds_inserted": sum(e["hand_adds"] for e in inserted),
         "hand_adds_failed": sum(e["hand_adds"] for e in failed),
+        "descent": {
+            outcome: {
+                key: _stat([e[key] for e in episodes if e["outcome"] == outcome and key in e], 50)
+                for key in DESCENT_KEYS
+            }
+            for outcome in ("inserted", "stuck on the peg")
+        },
     }
 
 
@@ -194,6 +223,25 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
             f"{s.get('hand_adds_inserted', '-')} / {s.get('hand_adds_failed', '-')} | "
             f"{_mm(s.get('pinch_mm_median_picked'))} / {_mm(s.get('pinch_mm_median_not_picked'))} |"
         )
+    rows = []
+    for name, s in summaries.items():
+        for outcome, d in s.get("descent", {}).items():
+            if d["descent_hand_mm"] is None:  # files from before the split, or no such episode
+                continue
+            hand, ring = (f"{_mm(d[f'descent_{p}_mm'])} / {_mm(d[f'descent_{p}_out_mm'])}" for p in ("hand", "in_hand"))
+            rows.append(f"| {name} | {outcome} | {_mm(d['best_above_mm'])} | {hand} | {ring} |")
+    if rows:
+        lines += [
+            "",
+            "From the best aim above the peg's top to the entry, medians (mm): what moved, the hand (the grip site"
+            " relative to the peg) or the ring in the hand (relative to the grip site), and how far outwards (along"
+            " the ring's offset at the entry):",
+            "",
+            "| layouts | outcome | best aim's height above the top | hand moved / outwards"
+            " | ring in the hand moved / outwards |",
+            "|---|---|---|---|---|",
+            *rows,
+        ]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     return "\n".join(lines)
 
