@@ -6,16 +6,17 @@ Rolls the checkpoint out in the loop of `rollout.py` and classifies every episod
 - `not picked`: the red ring was never lifted in the fingers;
 - `held at time-out`: the gripper was still commanded closed when the episode ended (`held_around_peg`
   counts those that end with the ring's bottom over 1 mm down the peg: in its mouth, neither pushed on
-  nor let go);
+  nor let go; `held_on_table` those whose ring is back at rest on the table: it slipped out of the
+  fingers on the way and the hand stayed closed);
 - `stuck on the peg`: let go with the ring's centre over the peg (within the ring's inner radius of
   its axis) but not slid down it: it rests on the peg's top or is jammed on it;
 - `dropped off the peg`: let go elsewhere.
 
 The peg leaves the ring 4.5 mm of clearance, so what decides an insertion is the ring's horizontal
 offset from the peg's axis when its bottom reaches the peg's top. Per episode it records that offset
-(`entry_offset_mm`, the first step a held ring's bottom is below the top), the smallest offset while the
-held ring was above the top (`best_offset_mm`: how well the policy aims before it lowers) and the path
-of (offset, ring bottom above the peg top) while held, drawn in the figure. At the entry it also splits
+(`entry_offset_mm`, the first step a held ring's bottom is below the top with the ring over the peg), the
+smallest offset while the held ring was above the top (`best_offset_mm`: how well the policy aims before
+it lowers) and the path of (offset, ring bottom above the peg top) while held, drawn in the figure. At the entry it also splits
 the offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
 (`hand_mm`, the grip site from the peg's axis), and whether the hand is off the axis the same way the ring
 sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error
@@ -54,6 +55,7 @@ from lerobot_env_panda.tasks.ring_insertion import (  # noqa: E402
     PEG_TOP,
     RING_HALF_HEIGHT,
     RING_INNER,
+    RING_OUTER,
     RingInsertion,
 )
 from measure import CLOSED  # noqa: E402
@@ -65,6 +67,10 @@ OUTCOMES = ("inserted", "not picked", "held at time-out", "stuck on the peg", "d
 CLEARANCE_MM = 1000 * (RING_INNER - PEG_RADIUS)
 DESCENT_KEYS = ("best_above_mm", *(f"descent_{p}{o}_mm" for p in ("hand", "in_hand") for o in ("", "_out")))
 IN_MOUTH_MM = -1.0  # a held ring's bottom this far below the peg top (mm) is around the peg, not on its top
+ON_TABLE_MM = 1000 * RING_HALF_HEIGHT + 1.0  # a ring's centre below this height (mm) rests on the table
+# a ring whose centre is farther than this (mm) from the peg's axis does not overlap the peg: coming down there
+# (a ring slipping out of the fingers, one lowered beside the stand) is no entry onto the peg
+NEAR_PEG_MM = 1000 * (RING_OUTER + PEG_RADIUS)
 
 
 def nosed_task(nose: float) -> str:
@@ -101,7 +107,7 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         if above > 0:
             if best is None or offset < best:
                 best, best_split = offset, (in_hand, hand, above)
-        elif entry is None and len(path) > 1 and path[-2][1] > 0:
+        elif entry is None and len(path) > 1 and path[-2][1] > 0 and offset <= NEAR_PEG_MM:
             entry = offset
             split = {
                 "in_hand_mm": round(1000 * float(np.linalg.norm(in_hand)), 2),
@@ -153,7 +159,7 @@ def _stat(values: list[float], q: float) -> float | None:
 
 def summary(episodes: list[dict]) -> dict:
     counts = collections.Counter(e["outcome"] for e in episodes)
-    entry = [e["entry_offset_mm"] for e in episodes if e["entry_offset_mm"] is not None]
+    entry = [e["entry_offset_mm"] for e in episodes if lowered(e)]
     best = [e["best_offset_mm"] for e in episodes if e["best_offset_mm"] is not None]
     ends = [e["held_path"][-1] for e in episodes if e["outcome"] == "held at time-out" and e["held_path"]]
     inserted, failed = entered(episodes, True), entered(episodes, False)
@@ -166,6 +172,9 @@ def summary(episodes: list[dict]) -> dict:
         "best_offset_mm_median": _stat(best, 50),
         "best_offset_mm_p90": _stat(best, 90),
         "held_around_peg": sum(o < 1000 * RING_INNER and a < IN_MOUTH_MM for o, a in ends),
+        "held_on_table": sum(
+            e["outcome"] == "held at time-out" and e["final_ring_z_mm"] < ON_TABLE_MM for e in episodes
+        ),
         **{
             f"in_hand_mm_median_{kind}": _stat([e["in_hand_mm"] for e in split], 50)
             for kind, split in (("inserted", inserted), ("failed", failed))
@@ -178,7 +187,7 @@ def summary(episodes: list[dict]) -> dict:
         "hand_adds_failed": sum(e["hand_adds"] for e in failed),
         "descent": {
             outcome: {
-                key: _stat([e[key] for e in episodes if e["outcome"] == outcome and key in e], 50)
+                key: _stat([e[key] for e in episodes if e["outcome"] == outcome and lowered(e) and key in e], 50)
                 for key in DESCENT_KEYS
             }
             for outcome in ("inserted", "stuck on the peg")
@@ -193,10 +202,16 @@ def pinches(episodes: list[dict], picked: bool) -> list[float]:
     return [e["pinch_mm"] for e in closed if (e["outcome"] != "not picked") == picked]
 
 
+def lowered(episode: dict) -> bool:
+    """Whether the held ring came down onto the peg: files written before NEAR_PEG_MM also hold entries far from
+    it, of rings that fell out of the fingers."""
+    return episode["entry_offset_mm"] is not None and episode["entry_offset_mm"] <= NEAR_PEG_MM
+
+
 def entered(episodes: list[dict], inserted: bool) -> list[dict]:
     """The episodes lowered onto the peg (they have the entry's split; files before it did not) that did or did not
     insert."""
-    return [e for e in episodes if "in_hand_mm" in e and (e["outcome"] == "inserted") == inserted]
+    return [e for e in episodes if lowered(e) and "in_hand_mm" in e and (e["outcome"] == "inserted") == inserted]
 
 
 def _mm(value: float | None) -> str:
@@ -206,16 +221,16 @@ def _mm(value: float | None) -> str:
 def write_markdown(out: Path, title: str, summaries: dict) -> str:
     lines = [title, "", f"Clearance between ring and peg: {CLEARANCE_MM:.1f} mm.", ""]
     lines.append(
-        "| layouts | episodes | " + " | ".join(OUTCOMES) + " | held, ring around the peg"
+        "| layouts | episodes | " + " | ".join(OUTCOMES) + " | held, ring around the peg | held, ring back on the table"
         " | lowered onto the peg (entry offset <= clearance) | entry offset mm median | best aim mm median / p90 |"
         " ring in the hand at the entry, mm median: inserted / not | hand off the axis the ring's way: inserted / not |"
         " first closed, mm off the ring's centre, median: picked / not |"
     )
-    lines.append("|---" * (len(OUTCOMES) + 9) + "|")
+    lines.append("|---" * (len(OUTCOMES) + 10) + "|")
     for name, s in summaries.items():
         cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
         lines.append(
-            f"| {name} | {s['episodes']} | {cells} | {s['held_around_peg']} | "
+            f"| {name} | {s['episodes']} | {cells} | {s['held_around_peg']} | {s['held_on_table']} | "
             f"{s['lowered_onto_peg']} ({s['entry_within_clearance']}) | "
             f"{_mm(s['entry_offset_mm_median'])} | "
             f"{_mm(s['best_offset_mm_median'])} / {_mm(s['best_offset_mm_p90'])} | "
@@ -314,7 +329,7 @@ def main() -> None:
 def write_results(out: Path, result: dict) -> None:
     """`out`.json (the paths make it long, so it is compact), .md and .png."""
     out.with_suffix(".json").write_text(json.dumps(result, separators=(",", ":")))
-    title = f"# {result['task']} failure modes: `{result['checkpoint']}` {result['overrides'] or ''}"
+    title = f"# {result.get('task', TASK)} failure modes: `{result['checkpoint']}` {result['overrides'] or ''}"
     print(write_markdown(out, title, result["summary"]))
     plot(out, result["episodes"])
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from ring_failures import descent_split
+from ring_failures import descent_split, summary
 
 
 def test_a_hand_moving_outwards_is_the_hand_and_adds_to_the_offset():
@@ -31,3 +31,31 @@ def test_a_ring_swinging_back_in_the_hand_counts_inwards():
     split = descent_split(best, in_hand=np.array([0.001, 0.0]), hand=np.array([0.006, 0.0]))
     assert split["descent_in_hand_out_mm"] == pytest.approx(-3.0)
     assert split["descent_hand_out_mm"] == pytest.approx(6.0)
+
+
+def _episode(outcome: str, entry: float | None, ring_z: float = 8.0, **split) -> dict:
+    return {
+        "seed": 0,
+        "outcome": outcome,
+        "entry_offset_mm": entry,
+        "best_offset_mm": 3.0,
+        "final_offset_mm": 300.0,
+        "final_ring_z_mm": ring_z,
+        "held_path": [(3.0, 10.0), (entry or 300.0, -80.0)],
+        "pinch_mm": 12.0,
+        **split,
+    }
+
+
+def test_a_ring_that_slips_out_of_the_fingers_is_held_on_the_table_and_not_lowered_onto_the_peg():
+    split = {"in_hand_mm": 6.0, "hand_mm": 4.0, "hand_adds": True}
+    episodes = [
+        _episode("held at time-out", entry=320.0, **split),  # fell beside its start: an old file's far entry
+        _episode("inserted", entry=5.0, ring_z=70.0, **split),
+        _episode("stuck on the peg", entry=12.0, ring_z=96.0, **split),
+    ]
+    s = summary(episodes)
+    assert s["held_on_table"] == 1
+    assert s["lowered_onto_peg"] == 2
+    assert s["entry_offset_mm_median"] == pytest.approx(8.5)
+    assert s["hand_adds_failed"] == 1  # the stuck ring only
