@@ -16,8 +16,8 @@ The peg leaves the ring 4.5 mm of clearance, so what decides an insertion is the
 offset from the peg's axis when its bottom reaches the peg's top. Per episode it records that offset
 (`entry_offset_mm`, the first step a held ring's bottom is below the top with the ring over the peg), the
 smallest offset while the held ring was above the top (`best_offset_mm`: how well the policy aims before
-it lowers) and the path of (offset, ring bottom above the peg top) while held, drawn in the figure. At the entry it also splits
-the offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
+it lowers) and the path of (offset, ring bottom above the peg top) while held, drawn in the figure. At the
+entry it also splits the offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
 (`hand_mm`, the grip site from the peg's axis), and whether the hand is off the axis the same way the ring
 sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error
 instead of making up for it), and where the hand first closed (`pinch_mm`: the grip site's horizontal
