@@ -12,19 +12,18 @@ Rolls the checkpoint out in the loop of `rollout.py` and classifies every episod
   its axis) but not slid down it: it rests on the peg's top or is jammed on it;
 - `dropped off the peg`: let go elsewhere.
 
-The peg leaves the ring 4.5 mm of clearance, so what decides an insertion is the ring's horizontal
-offset from the peg's axis when its bottom reaches the peg's top. Per episode it records that offset
-(`entry_offset_mm`, the first step a held ring's bottom is below the top with the ring over the peg), the
-smallest offset while the held ring was above the top (`best_offset_mm`: how well the policy aims before
-it lowers) and the path of (offset, ring bottom above the peg top) while held, drawn in the figure. At the
-entry it also splits the offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
+The peg leaves the ring 4.5 mm of clearance, so what decides an insertion is the ring's horizontal offset from
+the peg's axis when its bottom reaches the peg's top. Per episode it records that offset (`entry_offset_mm`,
+the first step a held ring's bottom is below the top with the ring over the peg), the smallest offset while
+the held ring was above the top (`best_offset_mm`: how well the policy aims before it lowers) and the path of
+(offset, ring bottom above the peg top) while held, drawn in the figure. At the entry it also splits the
+offset into where the ring sits in the hand (`in_hand_mm`, from the grip site) and where the hand is
 (`hand_mm`, the grip site from the peg's axis), and whether the hand is off the axis the same way the ring
-sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error
-instead of making up for it), and where the hand first closed (`pinch_mm`: the grip site's horizontal
-distance from the ring's centre at the first step commanding the gripper closed). From the best aim to
-the entry it splits the ring's move the same way (`descent_split`): did the hand carry it off the axis, or
-did it shift in the fingers? Results in
-`benchmarks/results/ring_failures_<name>.{json,md,png}`.
+sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it adds the pinch's error instead
+of making up for it), and where the hand first closed (`pinch_mm`: the grip site's horizontal distance from
+the ring's centre at the first step commanding the gripper closed). From the best aim to the entry it splits
+the ring's move the same way (`descent_split`): did the hand carry it off the axis, or did it shift in the
+fingers? Results in `benchmarks/results/ring_failures_<name>.{json,md,png}`.
 
 `--peg-nose MM` asks what a more forgiving stand would give the same checkpoint: every peg gets a
 bullet nose (the upper half of an ellipsoid, the peg's radius wide and MM tall, on the flat top) that
