@@ -23,7 +23,9 @@ sits in it (`hand_adds`, their horizontal directions less than 90 deg apart: it 
 of making up for it), and where the hand first closed (`pinch_mm`: the grip site's horizontal distance from
 the ring's centre at the first step commanding the gripper closed). From the best aim to the entry it splits
 the ring's move the same way (`descent_split`): did the hand carry it off the axis, or did it shift in the
-fingers? Results in `benchmarks/results/ring_failures_<name>.{json,md,png}`.
+fingers? And it reads the offset at heights on the way down from the held path (`descent_profile`, for every
+file), as `descent_offsets.py` reads the demos. Results in
+`benchmarks/results/ring_failures_<name>.{json,md,png}`.
 
 `--peg-nose MM` asks what a more forgiving stand would give the same checkpoint: every peg gets a
 bullet nose (the upper half of an ellipsoid, the peg's radius wide and MM tall, on the flat top) that
@@ -64,7 +66,10 @@ HERE = Path(__file__).parent
 TASK = "RingInsertion-v0"
 OUTCOMES = ("inserted", "not picked", "held at time-out", "stuck on the peg", "dropped off the peg")
 CLEARANCE_MM = 1000 * (RING_INNER - PEG_RADIUS)
-DESCENT_KEYS = ("best_above_mm", *(f"descent_{p}{o}_mm" for p in ("hand", "in_hand") for o in ("", "_out")))
+DESCENT_KEYS = tuple(f"descent_{p}{o}_mm" for p in ("hand", "in_hand") for o in ("", "_out"))
+# heights of the ring's bottom over the peg's top (mm) at which descent_profile reads the offset: the carry ends
+# about 100 mm up, and the expert re-centres the ring over the axis about 20 mm up (its `align_low`)
+PROFILE_HEIGHTS_MM = (90.0, 80.0, 60.0, 40.0, 20.0, 10.0)
 IN_MOUTH_MM = -1.0  # a held ring's bottom this far below the peg top (mm) is around the peg, not on its top
 ON_TABLE_MM = 1000 * RING_HALF_HEIGHT + 1.0  # a ring's centre below this height (mm) rests on the table
 # a ring whose centre is farther than this (mm) from the peg's axis does not overlap the peg: coming down there
@@ -93,7 +98,7 @@ def nosed_task(nose: float) -> str:
 
 def rollout(policy, pre, post, env, seed: int) -> dict:
     path, entry, best, info, state, action, split, pinch = [], None, None, {}, {}, None, {}, None
-    best_split = None
+    start = None  # (ring in the hand, hand) at the best aim above the peg's top
     for action, info, state, _ in steps(policy, pre, post, env, seed):
         if pinch is None and action[-1] < CLOSED:
             pinch = round(1000 * float(np.linalg.norm(state["grip_pos"][:2] - state["ring_pos"][:2])), 2)
@@ -105,14 +110,14 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
         in_hand, hand = (state["ring_pos"] - state["grip_pos"])[:2], (state["grip_pos"] - state["peg_pos"])[:2]
         if above > 0:
             if best is None or offset < best:
-                best, best_split = offset, (in_hand, hand, above)
+                best, start = offset, (in_hand, hand)
         elif entry is None and len(path) > 1 and path[-2][1] > 0 and offset <= NEAR_PEG_MM:
             entry = offset
             split = {
                 "in_hand_mm": round(1000 * float(np.linalg.norm(in_hand)), 2),
                 "hand_mm": round(1000 * float(np.linalg.norm(hand)), 2),
                 "hand_adds": bool(in_hand @ hand > 0),
-                **(descent_split(best_split, in_hand, hand) if best is not None else {}),
+                **(descent_split(start, in_hand, hand) if start is not None else {}),
             }
     final_offset = 1000 * float(np.linalg.norm(state["ring_pos"][:2] - state["peg_pos"][:2]))
     if info["is_success"]:
@@ -136,20 +141,41 @@ def rollout(policy, pre, post, env, seed: int) -> dict:
     }
 
 
-def descent_split(best: tuple, in_hand: np.ndarray, hand: np.ndarray) -> dict:
-    """From the best aim above the peg's top to the entry, what moved the ring off the axis: the hand
-    (`descent_hand_mm`, the grip site's horizontal move relative to the peg) or the ring in the hand
-    (`descent_in_hand_mm`, its move relative to the grip site), and how much of each went outwards along
-    the ring's offset at the entry (`*_out_mm`: the move's component on that unit vector; the two add up
-    to the ring's own outward move); `best_above_mm` is how high the ring's bottom was at the best aim."""
-    best_in_hand, best_hand, above = best
-    moves = {"hand": hand - best_hand, "in_hand": in_hand - best_in_hand}
+def descent_split(start: tuple, in_hand: np.ndarray, hand: np.ndarray) -> dict:
+    """From the best aim above the peg's top (mostly the hover that ends the carry) to the entry, what moved
+    the ring off the axis: the hand (`descent_hand_mm`, the grip site's horizontal move relative to the
+    peg) or the ring in the hand (`descent_in_hand_mm`, its move relative to the grip site), and how much of
+    each went outwards along the ring's offset at the entry (`*_out_mm`: the move's component on that unit
+    vector; the two add up to the ring's own outward move). `start` is (ring in the hand, hand) there."""
+    start_in_hand, start_hand = start
+    moves = {"hand": hand - start_hand, "in_hand": in_hand - start_in_hand}
     out = (in_hand + hand) / max(float(np.linalg.norm(in_hand + hand)), 1e-9)
-    split = {"best_above_mm": round(above, 2)}
+    split = {}
     for part, move in moves.items():
         split[f"descent_{part}_mm"] = round(1000 * float(np.linalg.norm(move)), 2)
         split[f"descent_{part}_out_mm"] = round(1000 * float(move @ out), 2)
     return split
+
+
+def descent_profile(episode: dict) -> dict[float, float] | None:
+    """The ring's offset from the peg's axis (mm) at the last held step at or above each of PROFILE_HEIGHTS_MM
+    before the entry, and at the entry (key 0.0), read from the held path; None if it was not lowered onto the
+    peg."""
+    if not lowered(episode):
+        return None
+    path = episode["held_path"]
+    k = next(i for i in range(1, len(path)) if path[i][1] <= 0 < path[i - 1][1] and path[i][0] <= NEAR_PEG_MM)
+    profile = {}
+    for height in PROFILE_HEIGHTS_MM:
+        steps_above = [offset for offset, above in path[:k] if above >= height]
+        profile[height] = steps_above[-1] if steps_above else None
+    return {**profile, 0.0: path[k][0]}
+
+
+def profile_at(episodes: list[dict], outcome: str, height: float) -> list[float]:
+    """The offsets at `height` (descent_profile) of the episodes with this outcome lowered onto the peg."""
+    profiles = [descent_profile(e) for e in episodes if e["outcome"] == outcome]
+    return [p[height] for p in profiles if p and p[height] is not None]
 
 
 def _stat(values: list[float], q: float) -> float | None:
@@ -189,6 +215,10 @@ def summary(episodes: list[dict]) -> dict:
                 key: _stat([e[key] for e in episodes if e["outcome"] == outcome and lowered(e) and key in e], 50)
                 for key in DESCENT_KEYS
             }
+            for outcome in ("inserted", "stuck on the peg")
+        },
+        "descent_profile": {
+            outcome: {f"{h:g}": _stat(profile_at(episodes, outcome, h), 50) for h in (*PROFILE_HEIGHTS_MM, 0.0)}
             for outcome in ("inserted", "stuck on the peg")
         },
     }
@@ -237,13 +267,25 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
             f"{s.get('hand_adds_inserted', '-')} / {s.get('hand_adds_failed', '-')} | "
             f"{_mm(s.get('pinch_mm_median_picked'))} / {_mm(s.get('pinch_mm_median_not_picked'))} |"
         )
+    heights = (*PROFILE_HEIGHTS_MM, 0.0)
+    lines += [
+        "",
+        "The ring's offset from the peg's axis on the way down, mm, median over the episodes lowered onto the peg:"
+        " at the last held step at or above each height of its bottom over the peg's top, then at the entry:",
+        "",
+        "| layouts | outcome | " + " | ".join(f"{h:g} mm up" for h in PROFILE_HEIGHTS_MM) + " | entry |",
+        "|---|---|" + "---|" * len(heights),
+    ]
+    for name, s in summaries.items():
+        for outcome, d in s["descent_profile"].items():
+            lines.append(f"| {name} | {outcome} | " + " | ".join(_mm(d[f"{h:g}"]) for h in heights) + " |")
     rows = []
     for name, s in summaries.items():
-        for outcome, d in s.get("descent", {}).items():
+        for outcome, d in s["descent"].items():
             if d["descent_hand_mm"] is None:  # files from before the split, or no such episode
                 continue
             hand, ring = (f"{_mm(d[f'descent_{p}_mm'])} / {_mm(d[f'descent_{p}_out_mm'])}" for p in ("hand", "in_hand"))
-            rows.append(f"| {name} | {outcome} | {_mm(d['best_above_mm'])} | {hand} | {ring} |")
+            rows.append(f"| {name} | {outcome} | {hand} | {ring} |")
     if rows:
         lines += [
             "",
@@ -251,9 +293,8 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
             " relative to the peg) or the ring in the hand (relative to the grip site), and how far outwards (along"
             " the ring's offset at the entry):",
             "",
-            "| layouts | outcome | best aim's height above the top | hand moved / outwards"
-            " | ring in the hand moved / outwards |",
-            "|---|---|---|---|---|",
+            "| layouts | outcome | hand moved / outwards | ring in the hand moved / outwards |",
+            "|---|---|---|---|",
             *rows,
         ]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")

@@ -2,24 +2,23 @@
 
 import numpy as np
 import pytest
-from ring_failures import descent_split, summary
+from ring_failures import descent_profile, descent_split, summary
 
 
 def test_a_hand_moving_outwards_is_the_hand_and_adds_to_the_offset():
-    best = (np.array([0.002, 0.0]), np.array([0.001, 0.0]), 12.0)  # ring 3 mm off the axis, 12 mm up
-    split = descent_split(best, in_hand=np.array([0.002, 0.0]), hand=np.array([0.006, 0.0]))
+    start = (np.array([0.002, 0.0]), np.array([0.001, 0.0]))  # ring 3 mm off the axis as the descent starts
+    split = descent_split(start, in_hand=np.array([0.002, 0.0]), hand=np.array([0.006, 0.0]))
     assert split["descent_hand_mm"] == pytest.approx(5.0)
     assert split["descent_hand_out_mm"] == pytest.approx(5.0)
     assert split["descent_in_hand_mm"] == pytest.approx(0.0)
-    assert split["best_above_mm"] == 12.0
 
 
 def test_the_outward_parts_add_up_to_the_rings_outward_move():
     rng = np.random.default_rng(0)
     for _ in range(20):
-        best_in_hand, best_hand, in_hand, hand = rng.normal(scale=0.005, size=(4, 2))
-        split = descent_split((best_in_hand, best_hand, 5.0), in_hand, hand)
-        entry, before = in_hand + hand, best_in_hand + best_hand
+        start_in_hand, start_hand, in_hand, hand = rng.normal(scale=0.005, size=(4, 2))
+        split = descent_split((start_in_hand, start_hand), in_hand, hand)
+        entry, before = in_hand + hand, start_in_hand + start_hand
         out = entry / np.linalg.norm(entry)
         assert split["descent_hand_out_mm"] + split["descent_in_hand_out_mm"] == pytest.approx(
             1000 * (entry - before) @ out, abs=0.02
@@ -27,8 +26,8 @@ def test_the_outward_parts_add_up_to_the_rings_outward_move():
 
 
 def test_a_ring_swinging_back_in_the_hand_counts_inwards():
-    best = (np.array([0.004, 0.0]), np.array([0.0, 0.0]), 8.0)
-    split = descent_split(best, in_hand=np.array([0.001, 0.0]), hand=np.array([0.006, 0.0]))
+    start = (np.array([0.004, 0.0]), np.array([0.0, 0.0]))
+    split = descent_split(start, in_hand=np.array([0.001, 0.0]), hand=np.array([0.006, 0.0]))
     assert split["descent_in_hand_out_mm"] == pytest.approx(-3.0)
     assert split["descent_hand_out_mm"] == pytest.approx(6.0)
 
@@ -59,3 +58,10 @@ def test_a_ring_that_slips_out_of_the_fingers_is_held_on_the_table_and_not_lower
     assert s["lowered_onto_peg"] == 2
     assert s["entry_offset_mm_median"] == pytest.approx(8.5)
     assert s["hand_adds_failed"] == 1  # the stuck ring only
+
+
+def test_the_descent_profile_reads_the_last_step_at_each_height_and_the_entry_over_the_peg():
+    path = [(30.0, 100.0), (4.0, 85.0), (6.0, 41.0), (7.0, 15.0), (9.0, 5.0), (10.0, -1.0), (10.0, -30.0)]
+    episode = {**_episode("stuck on the peg", entry=10.0), "held_path": path}
+    assert descent_profile(episode) == {90.0: 30.0, 80.0: 4.0, 60.0: 4.0, 40.0: 6.0, 20.0: 6.0, 10.0: 7.0, 0.0: 10.0}
+    assert descent_profile(_episode("held at time-out", entry=320.0)) is None  # slipped, never over the peg
