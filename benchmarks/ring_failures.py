@@ -160,7 +160,7 @@ def descent_split(start: tuple, in_hand: np.ndarray, hand: np.ndarray) -> dict:
 def descent_profile(episode: dict) -> dict[float, float] | None:
     """The ring's offset from the peg's axis (mm) at the last held step at or above each of PROFILE_HEIGHTS_MM
     before the entry, and at the entry (key 0.0), read from the held path; None if it was not lowered onto the
-    peg."""
+    peg. A height the ring last passed away from the peg (a policy that carries lower) has None."""
     if not lowered(episode):
         return None
     path = episode["held_path"]
@@ -168,7 +168,7 @@ def descent_profile(episode: dict) -> dict[float, float] | None:
     profile = {}
     for height in PROFILE_HEIGHTS_MM:
         steps_above = [offset for offset, above in path[:k] if above >= height]
-        profile[height] = steps_above[-1] if steps_above else None
+        profile[height] = steps_above[-1] if steps_above and steps_above[-1] <= NEAR_PEG_MM else None
     return {**profile, 0.0: path[k][0]}
 
 

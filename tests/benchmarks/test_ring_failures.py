@@ -64,4 +64,6 @@ def test_the_descent_profile_reads_the_last_step_at_each_height_and_the_entry_ov
     path = [(30.0, 100.0), (4.0, 85.0), (6.0, 41.0), (7.0, 15.0), (9.0, 5.0), (10.0, -1.0), (10.0, -30.0)]
     episode = {**_episode("stuck on the peg", entry=10.0), "held_path": path}
     assert descent_profile(episode) == {90.0: 30.0, 80.0: 4.0, 60.0: 4.0, 40.0: 6.0, 20.0: 6.0, 10.0: 7.0, 0.0: 10.0}
+    carried_low = {**episode, "held_path": [(150.0, 95.0), (60.0, 85.0), *path[2:]]}  # still on its way at 85 mm
+    assert descent_profile(carried_low)[90.0] is None and descent_profile(carried_low)[80.0] is None
     assert descent_profile(_episode("held at time-out", entry=320.0)) is None  # slipped, never over the peg
