@@ -172,10 +172,11 @@ def descent_profile(episode: dict) -> dict[float, float] | None:
     return {**profile, 0.0: path[k][0]}
 
 
-def profile_at(episodes: list[dict], outcome: str, height: float) -> list[float]:
-    """The offsets at `height` (descent_profile) of the episodes with this outcome lowered onto the peg."""
-    profiles = [descent_profile(e) for e in episodes if e["outcome"] == outcome]
-    return [p[height] for p in profiles if p and p[height] is not None]
+def profile_medians(episodes: list[dict], outcome: str) -> dict[str, float | None]:
+    """The median offset at each height (descent_profile, the entry as "0") over the episodes with this outcome
+    lowered onto the peg."""
+    profiles = [p for e in episodes if e["outcome"] == outcome and (p := descent_profile(e))]
+    return {f"{h:g}": _stat([p[h] for p in profiles if p[h] is not None], 50) for h in (*PROFILE_HEIGHTS_MM, 0.0)}
 
 
 def _stat(values: list[float], q: float) -> float | None:
@@ -217,10 +218,7 @@ def summary(episodes: list[dict]) -> dict:
             }
             for outcome in ("inserted", "stuck on the peg")
         },
-        "descent_profile": {
-            outcome: {f"{h:g}": _stat(profile_at(episodes, outcome, h), 50) for h in (*PROFILE_HEIGHTS_MM, 0.0)}
-            for outcome in ("inserted", "stuck on the peg")
-        },
+        "descent_profile": {o: profile_medians(episodes, o) for o in ("inserted", "stuck on the peg")},
     }
 
 
