@@ -56,6 +56,9 @@ class Profile:
     # this one's from the pinch or the lift on (pinch_segments.py): the placement from pinches this profile's
     # demos do not show, without their approach
     pinch_segments_from: tuple[str, str] | None = None
+    # train on that data plus this many retry segments per demo layout (retry_segments.py): the expert sets
+    # RingInsertion's ring on the peg's top off the axis, then lifts it, re-centres it and inserts it
+    retry_segments: int = 0
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -90,6 +93,8 @@ class Profile:
                 f"profile {self.name!r}: `warp_copies` moves RingInsertion state demos listed by colour, "
                 "without fine offsets, recoveries or other copies"
             )
+        if self.retry_segments and (self.tasks != ("RingInsertion-v0",) or self.obs_type != "state"):
+            raise ValueError(f"profile {self.name!r}: `retry_segments` joins RingInsertion state data")
         if self.placing_copies and (self.recovery_from or self.distractor_copies or self.obs_type != "state"):
             raise ValueError(
                 f"profile {self.name!r}: `placing_copies` copies state demos, without recoveries or distractor copies"
@@ -245,6 +250,9 @@ _RING_4K_LIFT = replace(
     train_seeds=(1, 2, 3),
     pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
 )
+
+# `cpu-4k-ring-lift` plus three retry segments per demo layout: the way off the peg's top the demos never show
+_RING_4K_RETRY = replace(_RING_4K_LIFT, name="cpu-4k-ring-retry", retry_segments=3)
 
 # One HG-DAgger iteration near the peg on top of the offsets: the 4000-step offsets checkpoint drives.
 _RING_RELATIVE_RECOVERY = replace(
@@ -517,6 +525,7 @@ PROFILES = {
     # up for the ring's place (off the axis its way in 13-22% of the episodes, 56-59% without). Seed 3: QIL
     # 38%, ACT 60%, so over three seeds QIL 51 +- 20, ACT 48 +- 13 (41 / 36 episodes, p 0.65): level.
     "cpu-4k-ring-lift": _RING_4K_LIFT,
+    "cpu-4k-ring-retry": _RING_4K_RETRY,
     # `cpu-4k-ring-lift` for the `cpu` profile's 12000 steps: the remaining misses enter a couple of mm beyond the
     # 4.5 mm clearance, and longer training fitted the placing frames closer before (fit_error 5.2 -> 3.7 mm);
     # does it now that the hand makes up for the ring's place in it? Measured (seed 1): inserted QIL 64 / 66%

@@ -68,7 +68,14 @@ def training_data(profile: Profile, task: str) -> Path:
     (on top of the source profile's own training data where `source.chains_data`, so recovery profiles
     chain DAgger iterations), or copies of the demos with the distractors redrawn, of their placing
     segments, or moved to new layouts; and another profile's training data from the pinch or the lift on
-    beside them."""
+    beside them, then the expert's retry segments from the peg's top."""
+    if profile.retry_segments:
+        from retry_segments import write_retry_segments
+
+        n = profile.retry_segments
+        base = training_data(replace(profile, retry_segments=0), task)
+        make = partial(write_retry_segments, seeds=list(profile.demo_layouts), retries=n, offset_mm=(6.0, 14.0))
+        return made_beside(base, f"_retry{n}", make)
     if profile.pinch_segments_from:
         from pinch_segments import write_pinch_segments
 
