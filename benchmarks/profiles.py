@@ -59,6 +59,7 @@ class Profile:
     # train on that data plus this many retry segments per demo layout (retry_segments.py): the expert sets
     # RingInsertion's ring on the peg's top off the axis, then lifts it, re-centres it and inserts it
     retry_segments: int = 0
+    retry_unstick_mm: float = 0.0  # those retries begin with a quick lift of the hand this far (0: they do not)
     # profiles that differ from this one only in name, tasks and training seeds: the report pools their
     # finished runs with this profile's (mean and std over seeds), their other seeds and the tasks this one
     # lacks, so extra seeds and tasks can be run task by task
@@ -95,6 +96,8 @@ class Profile:
             )
         if self.retry_segments and (self.tasks != ("RingInsertion-v0",) or self.obs_type != "state"):
             raise ValueError(f"profile {self.name!r}: `retry_segments` joins RingInsertion state data")
+        if self.retry_unstick_mm and not self.retry_segments:
+            raise ValueError(f"profile {self.name!r}: `retry_unstick_mm` shapes `retry_segments`, which it lacks")
         if self.placing_copies and (self.recovery_from or self.distractor_copies or self.obs_type != "state"):
             raise ValueError(
                 f"profile {self.name!r}: `placing_copies` copies state demos, without recoveries or distractor copies"
@@ -253,6 +256,8 @@ _RING_4K_LIFT = replace(
 
 # `cpu-4k-ring-lift` plus three retry segments per demo layout: the way off the peg's top the demos never show
 _RING_4K_RETRY = replace(_RING_4K_LIFT, name="cpu-4k-ring-retry", retry_segments=3)
+# The same retries begun with a quick 20 mm lift, so the hand moves up from their first frame on
+_RING_4K_RETRY_UNSTICK = replace(_RING_4K_RETRY, name="cpu-4k-ring-retry-unstick", retry_unstick_mm=20.0)
 
 # One HG-DAgger iteration near the peg on top of the offsets: the 4000-step offsets checkpoint drives.
 _RING_RELATIVE_RECOVERY = replace(
@@ -526,6 +531,7 @@ PROFILES = {
     # 38%, ACT 60%, so over three seeds QIL 51 +- 20, ACT 48 +- 13 (41 / 36 episodes, p 0.65): level.
     "cpu-4k-ring-lift": _RING_4K_LIFT,
     "cpu-4k-ring-retry": _RING_4K_RETRY,
+    "cpu-4k-ring-retry-unstick": _RING_4K_RETRY_UNSTICK,
     # `cpu-4k-ring-lift` for the `cpu` profile's 12000 steps: the remaining misses enter a couple of mm beyond the
     # 4.5 mm clearance, and longer training fitted the placing frames closer before (fit_error 5.2 -> 3.7 mm);
     # does it now that the hand makes up for the ring's place in it? Measured (seed 1): inserted QIL 64 / 66%

@@ -12,9 +12,14 @@ are kept (the deliberate miss is not a label), and only episodes where the ring 
 then inserted.
 
     python benchmarks/retry_segments.py --demos <training data root> --out <root> [--retries 3]
+
+`--retries-in FILE ...` only counts, in ring_failures.py's results files, the episodes whose held ring sat on the
+peg's top and was then lifted clear of it: whether a policy retries.
 """
 
 import argparse
+import collections
+import json
 from pathlib import Path
 
 import numpy as np
@@ -29,12 +34,15 @@ from lerobot_env_panda.experts.ring_insertion import NEAR_RING_Z, ring_insertion
 from lerobot_env_panda.panda_env import PandaEnv  # noqa: E402
 from lerobot_env_panda.record import GRASP_MISSES_STREAM, to_frame  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT  # noqa: E402
+from ring_failures import CLEARANCE_MM, NEAR_PEG_MM  # noqa: E402
 
 TASK = "RingInsertion-v0"
 RETRY_STREAM = 3  # the offsets' generator: SeedSequence([seed, 3, retry]), apart from the layout's and the pinch's
 PRESS_Z = PEG_TOP + RING_HALF_HEIGHT - 0.008  # ring centre this low: the hand presses 8 mm into the top
 ON_TOP = -0.002  # m: the ring's bottom at least this high over the peg top after the press: it sat on the top
 MAX_STEPS = 400
+UNSTICK_STEPS = 4  # the quick lift's control steps: the hand moves up from the first labelled frame on
+ON_TOP_MM, LIFTED_MM = 2.0, 5.0  # a policy's retry in ring_failures' held paths: on the top, then this far clear
 
 
 def _beside_peg(ring_z: float, offset: np.ndarray):
@@ -47,8 +55,9 @@ def _beside_peg(ring_z: float, offset: np.ndarray):
     return target
 
 
-def retry_phases(offset: np.ndarray) -> tuple[list[Phase], str]:
-    """The expert's phases with the ring set down `offset` off the axis before `lower`; the first retry phase."""
+def retry_phases(offset: np.ndarray, unstick_mm: float = 0.0) -> tuple[list[Phase], str]:
+    """The expert's phases with the ring set down `offset` off the axis before `lower`, and the first phase of
+    the retry: `lower` itself, or with `unstick_mm` a quick lift of the hand that far (UNSTICK_STEPS) before it."""
     phases = ring_insertion_phases()
     names = [phase.name for phase in phases]
     miss = [
@@ -56,15 +65,20 @@ def retry_phases(offset: np.ndarray) -> tuple[list[Phase], str]:
         Phase("press", 10, _beside_peg(PRESS_Z, offset), gripper=0.0),
         Phase("stuck", 6, hold, gripper=0.0),
     ]
-    return phases[: names.index("lower")] + miss + phases_from(phases, "lower"), "lower"
+    retry = phases_from(phases, "lower")
+    if unstick_mm:
+        retry = [Phase("unstick", UNSTICK_STEPS, lambda state, start: start.moved(dz=unstick_mm / 1000), 0.0), *retry]
+    return phases[: names.index("lower")] + miss + retry, retry[0].name
 
 
-def retry_episode(env: PandaEnv, seed: int, retry: int, offset_mm: tuple[float, float]) -> dict:
+def retry_episode(
+    env: PandaEnv, seed: int, retry: int, offset_mm: tuple[float, float], unstick_mm: float = 0.0
+) -> dict:
     """Retry `retry` on layout `seed`: its frames from the retry on, if the ring sat on the top and went in."""
     rng = np.random.default_rng([seed, RETRY_STREAM, retry])
     radius, angle = rng.uniform(*offset_mm) / 1000, rng.uniform(0, 2 * np.pi)
     obs, _ = env.reset(seed=seed)
-    phases, first_retry = retry_phases(radius * np.array([np.cos(angle), np.sin(angle)]))
+    phases, first_retry = retry_phases(radius * np.array([np.cos(angle), np.sin(angle)]), unstick_mm)
     expert = WaypointExpert(env, phases, grasp_misses=np.random.default_rng([seed, GRASP_MISSES_STREAM, retry]))
     frames, start, on_top, success = [], None, False, False
     for _ in range(MAX_STEPS):
@@ -83,7 +97,7 @@ def retry_episode(env: PandaEnv, seed: int, retry: int, offset_mm: tuple[float, 
 
 
 def write_retry_segments(
-    demos: Path, out: Path, seeds: list[int], retries: int, offset_mm: tuple[float, float]
+    demos: Path, out: Path, seeds: list[int], retries: int, offset_mm: tuple[float, float], unstick_mm: float = 0.0
 ) -> dict:
     """Write the episodes of `demos`, then the kept retry segments on layouts `seeds` (`retries` each), to `out`
     (through `.partial`); an existing `out` is refused before any rollout."""
@@ -95,8 +109,8 @@ def write_retry_segments(
     env = PandaEnv(TASK, obs_type="state", render_mode=None, **options)
     if list(env.task_spec.state_names(**options)) != names:
         raise SystemExit(f"{demos} is not RingInsertion state data listed by colour: its segments would not fit")
-    runs = [retry_episode(env, seed, r, offset_mm) for seed in tqdm(seeds, desc="retry episodes", unit="layout")
-            for r in range(retries)]  # fmt: skip
+    layouts = tqdm(seeds, desc="retry episodes", unit="layout")
+    runs = [retry_episode(env, seed, r, offset_mm, unstick_mm) for seed in layouts for r in range(retries)]
     kept = [run["frames"] for run in runs if run["frames"]]
     if not kept:
         raise SystemExit("no retry episode was kept: the expert never set the ring on the top and then inserted it")
@@ -112,16 +126,52 @@ def write_retry_segments(
     }
 
 
+def lifted_off_top(episode: dict) -> bool:
+    """Whether a ring_failures episode's held ring sat on the peg's top (past the clearance, its bottom within
+    ON_TOP_MM of the top) and was lifted LIFTED_MM clear of it afterwards, still held: a retry."""
+    path = np.array(episode["held_path"]).reshape(-1, 2)  # (offset from the axis, bottom over the top), mm
+    offset, above = path.T
+    on_top = np.flatnonzero((offset > CLEARANCE_MM) & (offset <= NEAR_PEG_MM) & (np.abs(above) <= ON_TOP_MM))
+    return bool(len(on_top)) and bool((above[on_top[0] :] >= LIFTED_MM).any())
+
+
+def retries_in(results: Path) -> dict[str, dict[str, int]]:
+    """Per layout group of a ring_failures results file: episodes by outcome, and of those how many retried."""
+    groups = json.loads(results.read_text())["episodes"]
+    return {
+        group: {
+            **collections.Counter(e["outcome"] for e in episodes),
+            **{
+                f"{o}, retried": n
+                for o, n in collections.Counter(e["outcome"] for e in episodes if lifted_off_top(e)).items()
+            },
+        }
+        for group, episodes in groups.items()
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--demos", type=Path, required=True, help="root of the training data the segments join")
-    parser.add_argument("--out", type=Path, required=True, help="root to write (must not exist)")
+    parser.add_argument("--demos", type=Path, help="root of the training data the segments join")
+    parser.add_argument("--out", type=Path, help="root to write (must not exist)")
     parser.add_argument("--seeds", type=int, nargs=2, default=(0, 30), metavar=("START", "COUNT"), help="layouts")
     parser.add_argument("--retries", type=int, default=3, help="episodes per layout, each its own offset and pinch")
     parser.add_argument("--offset-mm", type=float, nargs=2, default=(6.0, 14.0), metavar=("MIN", "MAX"))
+    parser.add_argument("--unstick-mm", type=float, default=0.0, help="a quick lift this high begins the retry")
+    parser.add_argument("--retries-in", type=Path, nargs="+", metavar="FILE", help="only count retries in these")
     args = parser.parse_args()
+    if args.retries_in:
+        for results in args.retries_in:
+            print(results.name, json.dumps(retries_in(results)))
+        return
+    if not (args.demos and args.out):
+        parser.error("--demos and --out are required unless --retries-in")
     start, count = args.seeds
-    print(write_retry_segments(args.demos, args.out, list(range(start, start + count)), args.retries, args.offset_mm))
+    print(
+        write_retry_segments(
+            args.demos, args.out, list(range(start, start + count)), args.retries, args.offset_mm, args.unstick_mm
+        )
+    )
 
 
 if __name__ == "__main__":

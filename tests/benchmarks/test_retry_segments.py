@@ -37,6 +37,16 @@ def test_the_segment_starts_with_the_ring_on_the_peg_top_off_the_axis_and_ends_i
     assert off_axis[-1] < 4.5 and bottom[-1] < -0.005  # and inserted: around the peg, below its top
 
 
+def test_an_unstick_lift_moves_the_ring_up_from_the_first_frames(env):
+    from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT
+    from retry_segments import retry_episode, retry_phases
+
+    assert retry_phases(np.zeros(2), unstick_mm=20.0)[1] == "unstick" and retry_phases(np.zeros(2))[1] == "lower"
+    plain, quick = (retry_episode(env, 0, 0, (10.0, 10.0), unstick_mm=mm)["frames"] for mm in (0.0, 20.0))
+    rise = [1000 * (column(f, "red_ring_pos_z")[4] - RING_HALF_HEIGHT - PEG_TOP) for f in (plain, quick)]
+    assert rise[0] < 1.0 < 3.0 < rise[1]  # four frames in: still on the top, or already well clear of it
+
+
 def test_a_ring_that_goes_on_at_the_press_is_not_kept(env):
     from retry_segments import retry_episode
 
@@ -58,3 +68,18 @@ def test_the_segments_join_the_demos_and_a_written_root_is_kept(tmp_path, env, r
     assert (episode == 0).sum() == len(ring_expert_frames)
     with pytest.raises(SystemExit, match="not overwritten"):
         write_retry_segments(tmp_path / "demos", tmp_path / "out", [0], retries=1, offset_mm=(10.0, 10.0))
+
+
+@pytest.mark.parametrize(
+    ("path", "retried"),
+    [
+        ([(9.0, 30.0), (9.5, 0.5), (9.4, 0.2), (6.0, 8.0), (2.0, -5.0)], True),  # on the top, lifted, inserted
+        ([(9.0, 30.0), (9.5, 0.5), (9.4, 0.2), (9.4, 3.0)], False),  # on the top, never lifted clear
+        ([(3.0, 30.0), (3.0, 0.5), (3.0, -10.0)], False),  # within the clearance: it went straight on
+        ([(2.0, 30.0), (60.0, 0.5), (60.0, 9.0)], False),  # level with the top but far from the peg
+    ],
+)
+def test_a_retry_is_a_ring_lifted_clear_of_the_top_it_sat_on(path, retried):
+    from retry_segments import lifted_off_top
+
+    assert lifted_off_top({"held_path": path}) is retried
