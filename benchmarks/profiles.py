@@ -254,7 +254,9 @@ _RING_4K_LIFT = replace(
     pinch_segments_from=("cpu-4k-ring-grasp", "lift"),
 )
 
-# `cpu-4k-ring-lift` plus three retry segments per demo layout: the way off the peg's top the demos never show
+# `cpu-4k-ring-lift` plus three retry segments per demo layout: the way off the peg's top the demos never show.
+# Measured (seeds 1, 2): QIL 34, 32% (74, 42 without), ACT 72, 40% (50, 34); neither lifts a ring off the top
+# (2 of 320 episodes), rings on the top are held there instead of let go, and the pick falls in three runs.
 _RING_4K_RETRY = replace(_RING_4K_LIFT, name="cpu-4k-ring-retry", retry_segments=3)
 # The same retries begun with a quick 20 mm lift, so the hand moves up from their first frame on
 _RING_4K_RETRY_UNSTICK = replace(_RING_4K_RETRY, name="cpu-4k-ring-retry-unstick", retry_unstick_mm=20.0)
