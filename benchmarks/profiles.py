@@ -258,7 +258,8 @@ _RING_4K_LIFT = replace(
 # Measured (seeds 1, 2): QIL 34, 32% (74, 42 without), ACT 72, 40% (50, 34); neither lifts a ring off the top
 # (2 of 320 episodes), rings on the top are held there instead of let go, and the pick falls in three runs.
 _RING_4K_RETRY = replace(_RING_4K_LIFT, name="cpu-4k-ring-retry", retry_segments=3)
-# The same retries begun with a quick 20 mm lift, so the hand moves up from their first frame on
+# The same retries begun with a quick 20 mm lift, so the hand moves up from their first frame on. Measured (seed
+# 1): QIL 46%, ACT 26%; 3 of 160 episodes lift a ring off the top, none inserted.
 _RING_4K_RETRY_UNSTICK = replace(_RING_4K_RETRY, name="cpu-4k-ring-retry-unstick", retry_unstick_mm=20.0)
 
 # One HG-DAgger iteration near the peg on top of the offsets: the 4000-step offsets checkpoint drives.
