@@ -1,15 +1,16 @@
 """Demos plus retry segments: the expert sets RingInsertion's ring on the peg's top off the axis, then lifts it
 clear, re-centres it and inserts it; each such episode joins the demos from the lift off the peg's top on.
 
-Where the ring is not inserted, it is mostly held on the peg's top: it came down 8-12 mm off the axis, past the
-4.5 mm clearance, and the hand keeps pressing it there until the time limit ("Where the offset arises" in
-benchmarks/README.md). The demos never show that state, so nothing tells a policy what to do in it. Here the
+Where the ring is not inserted, it is mostly set on the peg's top: it came down 8-12 mm off the axis, past the
+4.5 mm clearance, and was let go there ("Where the offset arises" in benchmarks/README.md). The demos never show
+that state, so nothing tells a policy what to do in it. Here the
 expert (the grasp-miss one, so the ring sits in the hand in the places a policy's does) carries the ring over
 the peg as usual, lowers it onto the top `--offset-mm` off the axis (uniform in that range, in a random
 direction), presses it there and holds; then it plays its own phases from `lower` on: lift to just above the
 peg, re-centred from where the ring really sits in the hand, insert, let go. Only the frames from that lift on
 are kept (the deliberate miss is not a label), and only episodes where the ring did sit on the top and was
-then inserted.
+then inserted. Measured ("Retry segments" in benchmarks/README.md): neither QIL nor ACT learns the lift from
+81 such segments; both hold a ring on the top instead of letting it go, with or without `--unstick-mm`.
 
     python benchmarks/retry_segments.py --demos <training data root> --out <root> [--retries 3]
 
@@ -39,7 +40,8 @@ from ring_failures import CLEARANCE_MM, NEAR_PEG_MM  # noqa: E402
 TASK = "RingInsertion-v0"
 RETRY_STREAM = 3  # the offsets' generator: SeedSequence([seed, 3, retry]), apart from the layout's and the pinch's
 PRESS_Z = PEG_TOP + RING_HALF_HEIGHT - 0.008  # ring centre this low: the hand presses 8 mm into the top
-ON_TOP = -0.002  # m: the ring's bottom at least this high over the peg top after the press: it sat on the top
+STUCK_BOTTOM = -0.002  # m: the ring's bottom at least this high over the peg top after the press: it sat on the top
+OFFSET_MM = (6.0, 14.0)  # the range of the offsets from the axis the ring is set down at (the stuck rings': ~10)
 MAX_STEPS = 400
 UNSTICK_STEPS = 4  # the quick lift's control steps: the hand moves up from the first labelled frame on
 ON_TOP_MM, LIFTED_MM = 2.0, 5.0  # a policy's retry in ring_failures' held paths: on the top, then this far clear
@@ -88,7 +90,7 @@ def retry_episode(
         frames.append(to_frame(obs, action, env.task_description))
         obs, _, success, _, _ = env.step(action)
         if expert.phase == "stuck":  # where the ring's bottom is at the hold's last step decides
-            on_top = env.privileged_state()["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP >= ON_TOP
+            on_top = env.privileged_state()["ring_pos"][2] - RING_HALF_HEIGHT - PEG_TOP >= STUCK_BOTTOM
         if success:
             break
     kept = bool(success and on_top and start is not None)
@@ -156,7 +158,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="root to write (must not exist)")
     parser.add_argument("--seeds", type=int, nargs=2, default=(0, 30), metavar=("START", "COUNT"), help="layouts")
     parser.add_argument("--retries", type=int, default=3, help="episodes per layout, each its own offset and pinch")
-    parser.add_argument("--offset-mm", type=float, nargs=2, default=(6.0, 14.0), metavar=("MIN", "MAX"))
+    parser.add_argument(
+        "--offset-mm", type=float, nargs=2, default=OFFSET_MM, metavar=("MIN", "MAX"), help="off the axis, uniform"
+    )
     parser.add_argument("--unstick-mm", type=float, default=0.0, help="a quick lift this high begins the retry")
     parser.add_argument("--retries-in", type=Path, nargs="+", metavar="FILE", help="only count retries in these")
     args = parser.parse_args()

@@ -70,12 +70,12 @@ def training_data(profile: Profile, task: str) -> Path:
     segments, or moved to new layouts; and another profile's training data from the pinch or the lift on
     beside them, then the expert's retry segments from the peg's top."""
     if profile.retry_segments:
-        from retry_segments import write_retry_segments
+        from retry_segments import OFFSET_MM, write_retry_segments
 
         n, mm = profile.retry_segments, profile.retry_unstick_mm
         base = training_data(replace(profile, retry_segments=0, retry_unstick_mm=0.0), task)
         seeds = list(profile.demo_layouts)
-        make = partial(write_retry_segments, seeds=seeds, retries=n, offset_mm=(6.0, 14.0), unstick_mm=mm)
+        make = partial(write_retry_segments, seeds=seeds, retries=n, offset_mm=OFFSET_MM, unstick_mm=mm)
         return made_beside(base, f"_retry{n}" + (f"_unstick{mm:g}" if mm else ""), make)
     if profile.pinch_segments_from:
         from pinch_segments import write_pinch_segments
