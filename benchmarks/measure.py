@@ -212,14 +212,19 @@ def checkpoint_config(checkpoint: Path | str) -> dict:
     return json.loads(config.read_text())
 
 
+# the panda env's `object_offsets` / `fine_offsets` combinations an environment_state can be recorded with
+OFFSET_OPTIONS = tuple(
+    {"object_offsets": o, "fine_offsets": f} for o, f in ((False, False), (True, False), (True, True))
+)
+
+
 def checkpoint_offsets(checkpoint: Path | str, task: str) -> dict[str, bool]:
     """The panda env's `object_offsets` and `fine_offsets` that `checkpoint` was trained on (its
     environment_state input has their length)."""
     from lerobot_env_panda.tasks import TASKS
 
     dim = checkpoint_config(checkpoint)["input_features"]["observation.environment_state"]["shape"][0]
-    options = ({"object_offsets": o, "fine_offsets": f} for o, f in ((False, False), (True, False), (True, True)))
-    return next(opts for opts in options if len(TASKS[task].state_names(**opts)) == dim)
+    return next(opts for opts in OFFSET_OPTIONS if len(TASKS[task].state_names(**opts)) == dim)
 
 
 def checkpoint_action_type(checkpoint: Path | str) -> str:

@@ -34,7 +34,9 @@ from lerobot_env_panda.experts.base import Phase, Pose, WaypointExpert, hold, ph
 from lerobot_env_panda.experts.ring_insertion import NEAR_RING_Z, ring_insertion_phases  # noqa: E402
 from lerobot_env_panda.panda_env import PandaEnv  # noqa: E402
 from lerobot_env_panda.record import GRASP_MISSES_STREAM, to_frame  # noqa: E402
+from lerobot_env_panda.tasks import TASKS  # noqa: E402
 from lerobot_env_panda.tasks.ring_insertion import PEG_TOP, RING_HALF_HEIGHT  # noqa: E402
+from measure import OFFSET_OPTIONS  # noqa: E402
 from ring_failures import CLEARANCE_MM, NEAR_PEG_MM  # noqa: E402
 
 TASK = "RingInsertion-v0"
@@ -107,10 +109,10 @@ def write_retry_segments(
         raise SystemExit(f"{out} exists: not overwritten")
     source, keys, episodes = read_episodes(demos)
     names = list(source.meta.features[OBS_ENV_STATE]["names"])
-    options = {"object_offsets": "red_ring_from_grip_x" in names, "fine_offsets": "fine_red_ring_from_grip_x" in names}
-    env = PandaEnv(TASK, obs_type="state", render_mode=None, **options)
-    if list(env.task_spec.state_names(**options)) != names:
+    options = next((o for o in OFFSET_OPTIONS if list(TASKS[TASK].state_names(**o)) == names), None)
+    if options is None:
         raise SystemExit(f"{demos} is not RingInsertion state data listed by colour: its segments would not fit")
+    env = PandaEnv(TASK, obs_type="state", render_mode=None, **options)
     layouts = tqdm(seeds, desc="retry episodes", unit="layout")
     runs = [retry_episode(env, seed, r, offset_mm, unstick_mm) for seed in layouts for r in range(retries)]
     kept = [run["frames"] for run in runs if run["frames"]]
