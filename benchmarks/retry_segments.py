@@ -141,7 +141,10 @@ def lifted_off_top(episode: dict) -> bool:
 
 def retries_in(results: Path) -> dict[str, dict[str, int]]:
     """Per layout group of a ring_failures results file: episodes by outcome, and of those how many retried."""
-    groups = json.loads(results.read_text())["episodes"]
+    try:
+        groups = json.loads(results.read_text())["episodes"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise SystemExit(f"{results} is not a ring_failures.py results file ({error!r})") from error
     return {
         group: {
             **collections.Counter(e["outcome"] for e in episodes),

@@ -83,3 +83,12 @@ def test_a_retry_is_a_ring_lifted_clear_of_the_top_it_sat_on(path, retried):
     from retry_segments import lifted_off_top
 
     assert lifted_off_top({"held_path": path}) is retried
+
+
+def test_a_file_that_is_not_a_ring_failures_result_is_refused_by_name(tmp_path):
+    from retry_segments import retries_in
+
+    other = tmp_path / "cpu.json"
+    other.write_text('{"runs": []}')
+    with pytest.raises(SystemExit, match="cpu.json is not a ring_failures.py results file"):
+        retries_in(other)
