@@ -82,7 +82,7 @@ class Profile:
                 f"profile {self.name!r}: `demo_repeats` repeats a recovery profile's demos, 2 or more times"
             )
         if self.warp_copies and (
-            self.tasks != ("RingInsertion-v0",)
+            not set(self.tasks) <= {"RingInsertion-v0", "StackCubes-v0"}
             or self.recovery_from
             or self.distractor_copies
             or self.placing_copies
@@ -91,8 +91,8 @@ class Profile:
             or self.obs_type != "state"
         ):
             raise ValueError(
-                f"profile {self.name!r}: `warp_copies` moves RingInsertion state demos listed by colour, "
-                "without fine offsets, recoveries or other copies"
+                f"profile {self.name!r}: `warp_copies` moves RingInsertion (listed by colour) or StackCubes state "
+                "demos, without fine offsets, recoveries or other copies"
             )
         if self.retry_segments and (self.tasks != ("RingInsertion-v0",) or self.obs_type != "state"):
             raise ValueError(f"profile {self.name!r}: `retry_segments` joins RingInsertion state data")
@@ -672,6 +672,18 @@ PROFILES = {
     # so over seeds 1-3 QIL 94 +- 2, ACT 94 +- 3 (4 / 4 episodes, p 1): level, one point short of 95.
     "cpu-demo-relative": _with_shared_arg(
         _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True, train_seeds=(1, 2, 3)
+    ),
+    # `cpu-demo-relative` plus 4 copies of each demo moved to new layouts of the two cubes (warp_copies.py): its
+    # failures are cubes grasped and set down off the green one, the placement 30 layouts under-cover, which
+    # 100 demos fixed for ACT (96%). Do moved copies of the 30 do the same?
+    "cpu-demo-relative-warp": _with_shared_arg(
+        _DEMO,
+        *_NO_DROPOUT,
+        name="cpu-demo-relative-warp",
+        qil_args=_QIL,
+        object_offsets=True,
+        train_seeds=(1, 2, 3),
+        warp_copies=4,
     ),
     # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 94 +- 2) on the other two tasks,
     # StackCubes pooled from it: the configuration a user copies, measured on the whole suite. Training seed 2.

@@ -1,13 +1,13 @@
 """How close a demo moved by `warp_copies.py` is to the demo the expert records on the moved layout itself.
 
-For each of the first `--layouts` demo seeds it records the expert there, draws `--moves` new layouts of the red
-ring and stand (`warp_copies.draw_move`), records the expert on each (the same seed with the two red objects
-re-posed before the first step) and moves the first demo there. Per frame it compares the grip site (forward
-kinematics) of the moved joint targets and recorded joints with the expert's, against the unmoved demo's.
+For each of the first `--layouts` demo seeds of `--task` it records the expert there, draws `--moves` new layouts
+of the picked object and its goal (`warp_copies.draw_move`), records the expert on each (the same seed with the two
+objects re-posed before the first step) and moves the first demo there. Per frame it compares the grip site
+(forward kinematics) of the moved joint targets and recorded joints with the expert's, against the unmoved demo's.
 
-    python benchmarks/warp_check.py --layouts 5 --moves 2
+    python benchmarks/warp_check.py --task RingInsertion-v0 --layouts 5 --moves 2
 
-Results in `results/warp_check.{json,md,png}`.
+Results in `results/warp_check.{json,md,png}` (RingInsertion) or `results/warp_check_<task>.{json,md,png}`.
 """
 
 import argparse
@@ -19,31 +19,52 @@ import matplotlib
 import numpy as np
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.record import rollout
+from lerobot_env_panda.tasks import TASKS
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat
 from tqdm import tqdm
-from warp_copies import Move, Warp, draw_move
+from warp_copies import LAYOUTS, Move, Warp, draw_move
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).parent
-TASK = "RingInsertion-v0"
 KEYS = {ACTION: "joint targets", OBS_STATE: "recorded joints"}
 
 
-def expert_demo(seed: int, move: Move | None = None) -> dict[str, np.ndarray] | None:
-    """The expert's episode on layout `seed` (with offsets), the red ring and stand moved by `move` before the first
-    step; None if it fails there."""
-    env = gym.make(f"lerobot_env_panda/{TASK}", obs_type="state", object_offsets=True)
+def _turn(data, adr: int, yaw: float) -> None:
+    """Turn the free body whose qpos starts at `adr` by `yaw` about the vertical."""
+    data.qpos[adr + 3 : adr + 7] = yaw_quat(quat_yaw(data.qpos[adr + 3 : adr + 7]) + yaw)
+
+
+def _repose_ring(model, data, move: Move) -> None:
+    adr = model.joint("ring_red").qposadr[0]
+    data.qpos[adr : adr + 2] += move.pick
+    _turn(data, adr, move.yaw)
+    model.body_pos[model.body("stand_red").id][:2] += move.goal  # the stand is fixed: a body of the model
+
+
+def _repose_cubes(model, data, move: Move) -> None:
+    for joint, xy, yaw in (("cube_pick", move.pick, move.yaw), ("cube_base", move.goal, move.goal_yaw)):
+        adr = model.joint(joint).qposadr[0]
+        data.qpos[adr : adr + 2] += xy
+        _turn(data, adr, yaw)
+
+
+REPOSE = {"RingInsertion-v0": _repose_ring, "StackCubes-v0": _repose_cubes}
+
+
+def expert_demo(
+    seed: int, move: Move | None = None, task_name: str = "RingInsertion-v0"
+) -> dict[str, np.ndarray] | None:
+    """The expert's episode of `task_name` on layout `seed` (with offsets), the picked object and its goal moved by
+    `move` before the first step; None if it fails there."""
+    env = gym.make(f"lerobot_env_panda/{task_name}", obs_type="state", object_offsets=True)
     task = env.unwrapped.task_spec
     randomize = type(task).randomize.__get__(task)
 
     def moved(model, data, rng):
         randomize(model, data, rng)
-        adr = model.joint("ring_red").qposadr[0]
-        data.qpos[adr : adr + 2] += move.ring
-        data.qpos[adr + 3 : adr + 7] = yaw_quat(quat_yaw(data.qpos[adr + 3 : adr + 7]) + move.yaw)
-        model.body_pos[model.body("stand_red").id][:2] += move.stand
+        REPOSE[task_name](model, data, move)
 
     if move is not None:
         task.randomize = moved
@@ -71,18 +92,16 @@ def yaw_off_deg(warp: Warp, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.abs(np.rad2deg((yaws[0] - yaws[1] + np.pi) % (2 * np.pi) - np.pi))
 
 
-def check(layouts: int, moves: int, seed: int = 0) -> dict:
-    """The per-frame grip errors of every moved demo, and the expert failures on moved layouts."""
-    from lerobot_env_panda.tasks.ring_insertion import RingInsertion
-
-    names = list(RingInsertion.state_names(object_offsets=True))
+def check(task: str, layouts: int, moves: int, seed: int = 0) -> dict:
+    """The per-frame grip errors of every moved demo of `task`, and the expert failures on moved layouts."""
+    names = list(TASKS[task].state_names(object_offsets=True))
     warp, rng = Warp(names), np.random.default_rng(seed)
     pairs, failed = [], 0
     for layout in tqdm(range(layouts), desc="layouts", unit="layout"):
-        demo = expert_demo(layout)
+        demo = expert_demo(layout, task_name=task)
         for _ in range(moves):
             move = draw_move(demo[OBS_ENV_STATE], names, rng)
-            there = expert_demo(layout, move)
+            there = expert_demo(layout, move, task)
             if there is None or len(there[ACTION]) != len(demo[ACTION]):
                 failed += 1
                 continue
@@ -90,16 +109,17 @@ def check(layouts: int, moves: int, seed: int = 0) -> dict:
             errors = {k: grip_mm(warp, copy[k], there[k]).tolist() for k in KEYS}
             unmoved = {k: grip_mm(warp, demo[k], there[k]).tolist() for k in KEYS}
             sizes = {
-                "ring_move_mm": 1000 * float(np.linalg.norm(move.ring)),
+                "pick_move_mm": 1000 * float(np.linalg.norm(move.pick)),
                 "yaw_deg": float(np.rad2deg(move.yaw)),
-                "stand_move_mm": 1000 * float(np.linalg.norm(move.stand)),
+                "goal_move_mm": 1000 * float(np.linalg.norm(move.goal)),
+                "goal_yaw_deg": None if move.goal_yaw is None else float(np.rad2deg(move.goal_yaw)),
             }
             turns = {
                 which: yaw_off_deg(warp, e[ACTION], there[ACTION]).tolist()
                 for which, e in (("moved", copy), ("unmoved", demo))
             }
             pairs.append({"seed": layout, **sizes, "moved": errors, "unmoved": unmoved, "yaw_off_deg": turns})
-    return {"layouts": layouts, "moves": moves, "expert_failed_or_other_length": failed, "pairs": pairs}
+    return {"task": task, "layouts": layouts, "moves": moves, "expert_failed_or_other_length": failed, "pairs": pairs}
 
 
 def summary(result: dict) -> dict:
@@ -119,14 +139,16 @@ def summary(result: dict) -> dict:
 
 
 def write(result: dict) -> None:
-    out = HERE / "results" / "warp_check"
+    task = result["task"]
+    out = HERE / "results" / ("warp_check" if task == "RingInsertion-v0" else f"warp_check_{task}")
     rows = summary(result)
     out.with_suffix(".json").write_text(json.dumps({**result, "summary": rows}, indent=1))
     lines = [
-        "# Demos moved by warp_copies.py against the expert's own demos on the moved layouts",
+        f"# {task} demos moved by warp_copies.py against the expert's own demos on the moved layouts",
         "",
         f"{len(result['pairs'])} moved demos: demo seeds 0-{result['layouts'] - 1}, {result['moves']} drawn "
-        f"layouts each (`python benchmarks/warp_check.py --layouts {result['layouts']} --moves {result['moves']}`); "
+        f"layouts each (`python benchmarks/warp_check.py --task {task} --layouts {result['layouts']} "
+        f"--moves {result['moves']}`); "
         f"the expert failed or took another length on {result['expert_failed_or_other_length']}. "
         "Per frame, the grip site's distance from the expert's (mm) and the hand's yaw off the expert's (deg).",
         "",
@@ -149,10 +171,11 @@ def write(result: dict) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", choices=sorted(LAYOUTS), default="RingInsertion-v0", help="whose demos to move")
     parser.add_argument("--layouts", type=int, default=5, help="demo seeds 0..N-1")
     parser.add_argument("--moves", type=int, default=2, help="layouts drawn per demo")
     args = parser.parse_args()
-    result = check(args.layouts, args.moves)
+    result = check(args.task, args.layouts, args.moves)
     write(result)
     print(json.dumps(summary(result), indent=1))
 

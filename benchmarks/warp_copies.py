@@ -1,26 +1,31 @@
-"""RingInsertion demos plus copies moved to other layouts of the red ring and stand, the expert's motion with them.
+"""Demos plus copies moved to other layouts of the object the expert picks and the one it places it on.
 
-The policies pick where the 30 demo layouts are dense and miss where they leave gaps (a ring turned
-clockwise, a corner of a slot), and aim 4-6 mm off over the peg on new layouts ("Where the pick fails",
-"The fit is coarser than the clearance" in benchmarks/README.md). The scripted expert's motion is a function
-of where the red ring and the red stand lie (it ignores the distractors, `distractor_copies.py`), and its
-phases last the same number of steps on every layout, so a demo can be moved to another layout of the two.
+The policies pick and place well where the 30 demo layouts are dense and miss where they leave gaps
+(RingInsertion: a ring turned clockwise, a corner of a slot, and an aim 4-6 mm off over the peg; StackCubes: a
+cube placed 1-3 cm off on new layouts; "Where the pick fails", "Where StackCubes fails" in
+benchmarks/README.md). A scripted expert's motion is a function of where those two objects lie (the ring
+expert ignores the distractors, `distractor_copies.py`), and its phases last the same number of steps on
+every layout, so a demo can be moved to another layout of the two.
 
-A copy draws a new place and yaw for the red ring and a new place for the red stand the way the task lays
-them out (`RingInsertion.randomize`: the same slots, jittered by up to `JITTER`, yaw within the 12-gon's
-+-15 deg) and moves every frame's grip pose, the recorded joints and the joint targets alike (forward
-kinematics), by a blend of the two moves: none at the arm's start, growing to the ring's move as the hand
-reaches the ring, then from the ring's move to the stand's as it carries the ring over the peg (by the
-pose's own progress along the way); the hand turns with the ring's yaw as it reaches it. The moved poses
-are solved back to joints by the arm's IK (`ArmIK`, pulled towards the recorded joints, so the posture
-changes least). The red ring's entries move by their own progress the same way, the red stand's by the
-stand's move; the offsets are recomputed from the moved poses. The arm's lag behind its targets is kept
-as recorded rather than simulated, so a copy approximates the demo the expert would record on that layout
-(`tests/benchmarks/test_warp_copies.py` measures how closely on one layout).
+A copy draws a new place and yaw for the picked object and a new place (StackCubes: and yaw) for the goal the
+way the task lays them out (`LAYOUTS`: RingInsertion's red ring and red stand in the slots they have in the
+demo, jittered by up to `JITTER`, the ring's yaw within the 12-gon's +-15 deg; StackCubes' red and green
+cubes anywhere in their 14 x 14 cm squares, yaws within +-15 deg) and moves every frame's grip pose, the
+recorded joints and the joint targets alike (forward kinematics), by a blend of the two moves: none at the
+arm's start, growing to the picked object's move as the hand reaches it, then from that to the goal's as it
+carries the object over (by the pose's own progress along the way). The hand turns with the picked object's
+yaw as it reaches it, and while carrying to the goal's yaw where the expert aligns the object with it
+(StackCubes' `_above_base`; the ring keeps its turn). The moved poses are solved back to joints by the arm's
+IK (`ArmIK`, pulled towards the recorded joints, so the posture changes least). The picked object's entries
+move by their own progress the same way, the goal's by its move; the offsets are recomputed from the moved
+poses. The arm's lag behind its targets is kept as recorded rather than simulated, so a copy approximates
+the demo the expert would record on that layout (`warp_check.py` measures how closely;
+`tests/benchmarks/test_warp_copies.py` on one layout per task).
 
     python benchmarks/warp_copies.py --demos <30-demo root> --out <root> --copies 4
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,34 +36,117 @@ from distractor_copies import check_layout
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.kinematics import ArmIK
 from lerobot_env_panda.panda_env import HOME_QPOS
+from lerobot_env_panda.tasks import stack_cubes
 from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SEGMENTS, RING_SLOTS_X, STAND_ROW_Y
 from measure import CLOSED
 from tqdm import tqdm
 
-PERIOD = 2 * np.pi / RING_SEGMENTS  # the ring looks the same every 30 deg
 IK_TOLERANCE = 1e-3  # m: a moved pose the arm cannot reach closer than this makes the layout redrawn
 DRAWS = 20  # layouts tried per copy before giving up on a demo
 
-
-@dataclass(frozen=True)
-class Move:
-    """A new layout as moves from a demo's: the red ring's place (x, y, m) and yaw (rad), the red stand's place."""
-
-    ring: np.ndarray
-    yaw: float
-    stand: np.ndarray
+Places = Callable[[np.ndarray, np.ndarray, np.random.Generator], tuple[np.ndarray, np.ndarray]]
 
 
-def draw_move(env_state: np.ndarray, names: list[str], rng: np.random.Generator) -> Move:
-    """A layout of the red ring and stand drawn as the task draws them, in the slots they have in the demo."""
-    ring, stand = (env_state[0, names.index(f"red_{obj}_pos_x") :][:2] for obj in ("ring", "stand"))
+def _ring_places(ring: np.ndarray, stand: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """New places of the red ring and stand (x, y), jittered in the slots they have in the demo."""
     slots = np.asarray(RING_SLOTS_X)
     new = [
         np.array([slots[np.argmin(np.abs(slots - xy[0]))], row]) + rng.uniform(-JITTER, JITTER, 2)
         for xy, row in ((ring, RING_ROW_Y), (stand, STAND_ROW_Y))
     ]
-    yaw = rng.uniform(-PERIOD / 2, PERIOD / 2) - env_state[0, names.index("red_ring_yaw")]
-    return Move(new[0] - ring, float(yaw), new[1] - stand)
+    return new[0], new[1]
+
+
+def _cube_places(red: np.ndarray, green: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """New places of the red and green cubes (x, y), anywhere in their squares as the task draws them."""
+    return tuple(
+        np.array([rng.uniform(*xs), rng.uniform(*ys)]) for xs, ys in (stack_cubes.PICK_REGION, stack_cubes.BASE_REGION)
+    )
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How one task's demos are moved: which `environment_state` entries name the picked object and its goal."""
+
+    task: str
+    pick: str  # the picked object's prefix in environment_state ("<pick>_pos_x", "<pick>_yaw", "<pick>_from_grip_x")
+    goal: str  # the goal's prefix ("<goal>_pos_x"; "<goal>_yaw" where `goal_turns`)
+    from_goal: str  # the prefix of the picked object's offset from its goal ("<from_goal>_x")
+    period: float  # rad: the objects look the same after this turn (yaws are observed modulo it)
+    max_yaw: float  # rad: the task's yaws are uniform in +- this
+    places: Places
+    goal_turns: bool  # the goal has a yaw, and the expert turns the carried object to it
+
+
+LAYOUTS = {
+    layout.task: layout
+    for layout in (
+        Layout(
+            task="RingInsertion-v0",
+            pick="red_ring",
+            goal="red_stand",
+            from_goal="red_ring_from_peg_top",
+            period=2 * np.pi / RING_SEGMENTS,
+            max_yaw=np.pi / RING_SEGMENTS,
+            places=_ring_places,
+            goal_turns=False,
+        ),
+        Layout(
+            task="StackCubes-v0",
+            pick="red_cube",
+            goal="green_cube",
+            from_goal="red_cube_from_stacked",
+            period=np.pi / 2,
+            max_yaw=stack_cubes.MAX_YAW,
+            places=_cube_places,
+            goal_turns=True,
+        ),
+    )
+}
+
+
+def layout_of(names: list[str]) -> Layout:
+    """The task whose demos list `environment_state` as `names` (RingInsertion's by colour)."""
+    if "red_ring_pos_x" in names:
+        check_layout(names)
+        return LAYOUTS["RingInsertion-v0"]
+    expected = list(stack_cubes.StackCubes.env_state_names)
+    if names[: len(expected)] == expected:
+        return LAYOUTS["StackCubes-v0"]
+    raise SystemExit(f"{OBS_ENV_STATE} {names} is neither RingInsertion's nor StackCubes': only those can be moved")
+
+
+@dataclass(frozen=True)
+class Move:
+    """A new layout as moves from a demo's: the picked object's place (x, y, m) and yaw (rad), the goal's place,
+    and the goal's yaw (None where it has none: the hand keeps the picked object's turn while carrying)."""
+
+    pick: np.ndarray
+    yaw: float
+    goal: np.ndarray
+    goal_yaw: float | None = None
+
+    @property
+    def end_yaw(self) -> float:
+        """The turn the hand has once the object is over its goal."""
+        return self.yaw if self.goal_yaw is None else self.goal_yaw
+
+
+def draw_move(env_state: np.ndarray, names: list[str], rng: np.random.Generator) -> Move:
+    """A layout of the picked object and its goal drawn as the task draws them."""
+    layout = layout_of(names)
+    pick, goal = (env_state[0, names.index(f"{obj}_pos_x") :][:2] for obj in (layout.pick, layout.goal))
+    new_pick, new_goal = layout.places(pick, goal, rng)
+    yaws = [
+        rng.uniform(-layout.max_yaw, layout.max_yaw) - env_state[0, names.index(f"{obj}_yaw")]
+        for obj in (layout.pick, layout.goal)[: 1 + layout.goal_turns]
+    ]
+    return Move(new_pick - pick, float(yaws[0]), new_goal - goal, float(yaws[1]) if layout.goal_turns else None)
+
+
+def wrap(yaw: np.ndarray, period: float) -> np.ndarray:
+    """`yaw` in [-period / 2, period / 2), as symmetric objects' yaws are observed."""
+    return (yaw + period / 2) % period - period / 2
 
 
 def progress(xy: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -76,57 +164,60 @@ class Warp:
     """Moves one demo's frames to a new layout (`Move`) through the arm's forward kinematics and IK."""
 
     def __init__(self, names: list[str]) -> None:
-        env = gym.make("lerobot_env_panda/RingInsertion-v0", obs_type="state")
+        self.layout = layout_of(names)
+        env = gym.make(f"lerobot_env_panda/{self.layout.task}", obs_type="state")
         self.ik = ArmIK(env.unwrapped.model, rest_qpos=HOME_QPOS)
         env.close()
         self.names = names
 
-    def joints(self, q: np.ndarray, closed_from: int, ring: np.ndarray, stand: np.ndarray, move: Move):
+    def joints(self, q: np.ndarray, closed_from: int, pick: np.ndarray, goal: np.ndarray, move: Move):
         """`q` (frames, 7) moved: each pose by its reach (before `closed_from`) or carry progress. Returns the new
         joints, the grip site's old and new positions (frames, 3) and the worst IK miss (m)."""
         poses = [self.ik.site_pose(qi) for qi in q]
         pos = np.array([p for p, _ in poses])
         reach = np.maximum.accumulate(
-            1 - np.clip(np.linalg.norm(pos[:, :2] - ring, axis=1) / np.linalg.norm(pos[0, :2] - ring), 0, 1)
+            1 - np.clip(np.linalg.norm(pos[:, :2] - pick, axis=1) / np.linalg.norm(pos[0, :2] - pick), 0, 1)
         )
         reach[closed_from:] = 1.0
-        carry = progress(pos[:, :2], ring, stand)
+        carry = progress(pos[:, :2], pick, goal)
         carry[:closed_from] = 0.0
-        shift = reach[:, None] * ((1 - carry)[:, None] * move.ring + carry[:, None] * move.stand)
+        shift = reach[:, None] * ((1 - carry)[:, None] * move.pick + carry[:, None] * move.goal)
+        turn = reach * ((1 - carry) * move.yaw + carry * move.end_yaw)
         moved, new_pos, miss = np.empty_like(q), np.empty_like(pos), 0.0
         for i, (qi, (p, rot)) in enumerate(zip(q, poses, strict=True)):
             target = p + [*shift[i], 0.0]
             self.ik.rest = qi  # the null-space pull keeps the recorded posture, not the expert's home one
-            moved[i] = self.ik.solve(qi, target, _rz(reach[i] * move.yaw) @ rot, iters=30, tol=1e-5)
+            moved[i] = self.ik.solve(qi, target, _rz(turn[i]) @ rot, iters=30, tol=1e-5)
             new_pos[i] = self.ik.site_pose(moved[i])[0]
             miss = max(miss, float(np.linalg.norm(new_pos[i] - target)))
         return moved, pos, new_pos, miss
 
     def __call__(self, episode: dict[str, np.ndarray], move: Move) -> tuple[dict[str, np.ndarray], float]:
         """The episode moved to the layout `move` describes, and the worst IK miss (m) of its poses."""
-        n, env_state = self.names, episode[OBS_ENV_STATE].astype(float)
-        ring0 = env_state[0, n.index("red_ring_pos_x") :][:2].copy()
-        stand = env_state[0, n.index("red_stand_pos_x") :][:2].copy()
+        n, layout, env_state = self.names, self.layout, episode[OBS_ENV_STATE].astype(float)
+        p, g = n.index(f"{layout.pick}_pos_x"), n.index(f"{layout.goal}_pos_x")
+        pick0, goal = env_state[0, p : p + 2].copy(), env_state[0, g : g + 2].copy()
         closed = np.flatnonzero(episode[ACTION][:, 7] < CLOSED)
         if not len(closed):
-            raise SystemExit("an episode never closes the gripper: not a finished RingInsertion demo")
+            raise SystemExit(f"an episode never closes the gripper: not a finished {layout.task} demo")
         state, action = episode[OBS_STATE].astype(float), episode[ACTION].astype(float)
-        state[:, :7], grip, new_grip, miss_s = self.joints(state[:, :7], closed[0], ring0, stand, move)
-        action[:, :7], _, _, miss_a = self.joints(action[:, :7], closed[0], ring0, stand, move)
+        state[:, :7], grip, new_grip, miss_s = self.joints(state[:, :7], closed[0], pick0, goal, move)
+        action[:, :7], _, _, miss_a = self.joints(action[:, :7], closed[0], pick0, goal, move)
 
         out = env_state.copy()
-        r = n.index("red_ring_pos_x")
-        carry = progress(env_state[:, r : r + 2], ring0, stand)[:, None]
-        ring_shift = (1 - carry) * move.ring + carry * move.stand
-        out[:, r : r + 2] += ring_shift
-        y = n.index("red_ring_yaw")
-        out[:, y] = (env_state[:, y] + move.yaw + PERIOD / 2) % PERIOD - PERIOD / 2
-        s = n.index("red_stand_pos_x")
-        out[:, s : s + 2] += move.stand
-        if "red_ring_from_grip_x" in n:  # the offsets, from the moved ring, grip site and peg
-            g, p = n.index("red_ring_from_grip_x"), n.index("red_ring_from_peg_top_x")
-            out[:, g : g + 3] += np.c_[ring_shift, np.zeros(len(out))] - (new_grip - grip)
-            out[:, p : p + 2] += ring_shift - move.stand
+        carry = progress(env_state[:, p : p + 2], pick0, goal)
+        pick_shift = (1 - carry)[:, None] * move.pick + carry[:, None] * move.goal
+        out[:, p : p + 2] += pick_shift
+        y = n.index(f"{layout.pick}_yaw")
+        out[:, y] = wrap(env_state[:, y] + (1 - carry) * move.yaw + carry * move.end_yaw, layout.period)
+        out[:, g : g + 2] += move.goal
+        if move.goal_yaw is not None:
+            gy = n.index(f"{layout.goal}_yaw")
+            out[:, gy] = wrap(env_state[:, gy] + move.goal_yaw, layout.period)
+        if f"{layout.pick}_from_grip_x" in n:  # the offsets, from the moved object, grip site and goal
+            fg, fo = n.index(f"{layout.pick}_from_grip_x"), n.index(f"{layout.from_goal}_x")
+            out[:, fg : fg + 3] += np.c_[pick_shift, np.zeros(len(out))] - (new_grip - grip)
+            out[:, fo : fo + 2] += pick_shift - move.goal
         dtype = episode[OBS_STATE].dtype
         return {
             **episode,
@@ -144,7 +235,7 @@ def write_warp_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dic
         raise SystemExit(f"--copies must be at least 1, not {copies}")
     source, keys, episodes = read_episodes(demos)
     names = list(source.meta.features[OBS_ENV_STATE]["names"])
-    check_layout(names)
+    layout_of(names)
     if any(name.startswith("fine_") for name in names):
         raise SystemExit(f"{demos} has fine offsets: only demos without --fine-offsets can be moved")
     warp, rng = Warp(names), np.random.default_rng(seed)
@@ -171,7 +262,9 @@ def write_warp_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dic
 
 def main() -> None:
     parser = copies_parser(
-        __doc__, "root of a RingInsertion state dataset", "moved copies of each demo, beside the demo itself"
+        __doc__,
+        "root of a RingInsertion or StackCubes state dataset",
+        "moved copies of each demo, beside the demo itself",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the drawn layouts")
     args = parse_copies_args(parser)

@@ -169,8 +169,9 @@ def test_warp_copies_are_refused_for_another_task_or_fine_offsets():
     from profiles import PROFILES
 
     profile = PROFILES["cpu-4k-ring-warp"]
-    for change in ({"tasks": ("StackCubes-v0",)}, {"fine_offsets": True}, {"sort_distractors": True}):
-        with pytest.raises(ValueError, match="`warp_copies` moves RingInsertion state demos"):
+    assert replace(profile, tasks=("StackCubes-v0",)).warp_copies == 4  # the two tasks it can move
+    for change in ({"tasks": ("BoxLid-v0",)}, {"fine_offsets": True}, {"sort_distractors": True}):
+        with pytest.raises(ValueError, match="`warp_copies` moves RingInsertion .* or StackCubes state demos"):
             replace(profile, **change)
 
 

@@ -28,7 +28,7 @@ def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert
     from warp_check import expert_demo, grip_mm, yaw_off_deg
     from warp_copies import Move
 
-    move = Move(ring=np.array([0.01, -0.008]), yaw=float(np.deg2rad(6)), stand=np.array([-0.012, 0.01]))
+    move = Move(pick=np.array([0.01, -0.008]), yaw=float(np.deg2rad(6)), goal=np.array([-0.012, 0.01]))
     demo, there = as_episode(ring_expert_frames), expert_demo(RING_SEED, move)
     copy, miss = warp(demo, move)
     assert miss < 1e-4 and len(there[ACTION]) == len(demo[ACTION])  # the expert's phases last as long anywhere
@@ -62,19 +62,21 @@ def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert
 
 def test_drawn_layouts_stay_in_the_tasks_ranges(ring_expert_frames):
     from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SLOTS_X, STAND_ROW_Y
-    from warp_copies import PERIOD, draw_move
+    from warp_copies import LAYOUTS, draw_move
 
     state = as_episode(ring_expert_frames)[OBS_ENV_STATE]
     n = names()
     ring, stand = state[0, n.index("red_ring_pos_x") :][:2], state[0, n.index("red_stand_pos_x") :][:2]
     moves = [draw_move(state, n, np.random.default_rng(seed)) for seed in range(50)]
-    for xy, row, key in ((ring, RING_ROW_Y, "ring"), (stand, STAND_ROW_Y, "stand")):
+    for xy, row, key in ((ring, RING_ROW_Y, "pick"), (stand, STAND_ROW_Y, "goal")):
         new = np.array([xy + getattr(m, key) for m in moves])
         slot = RING_SLOTS_X[int(np.argmin(np.abs(np.asarray(RING_SLOTS_X) - xy[0])))]
         assert np.abs(new - [slot, row]).max() <= JITTER + 1e-6  # the slot it had, jittered as the task does
         assert np.ptp(new, axis=0).min() > JITTER  # and spread over it
+    period = LAYOUTS["RingInsertion-v0"].period
     yaws = np.array([state[0, n.index("red_ring_yaw")] + m.yaw for m in moves])
-    assert yaws.min() >= -PERIOD / 2 and yaws.max() < PERIOD / 2 and np.ptp(yaws) > PERIOD / 2
+    assert yaws.min() >= -period / 2 and yaws.max() < period / 2 and np.ptp(yaws) > period / 2
+    assert all(m.goal_yaw is None for m in moves)  # the stand has no yaw: the hand keeps the ring's turn
 
 
 def test_write_warp_copies_keeps_the_demos_and_adds_moved_ones(ring_expert_frames, tmp_path):
@@ -94,3 +96,74 @@ def test_write_warp_copies_keeps_the_demos_and_adds_moved_ones(ring_expert_frame
     with pytest.raises(SystemExit, match="at least 1"):
         write_warp_copies(demos, tmp_path / "none", copies=0)
     assert not (tmp_path / "none").exists() and not (tmp_path / "none.partial").exists()
+
+
+STACK_SEED = 2  # a StackCubes layout the expert completes
+
+
+@pytest.fixture(scope="module")
+def stack_demo() -> dict[str, np.ndarray]:
+    """The expert's StackCubes episode on layout STACK_SEED, with the object offsets."""
+    from warp_check import expert_demo
+
+    return expert_demo(STACK_SEED, task_name="StackCubes-v0")
+
+
+def stack_names() -> list[str]:
+    from lerobot_env_panda.tasks.stack_cubes import StackCubes
+
+    return list(StackCubes.state_names(object_offsets=True))
+
+
+def test_a_stackcubes_demo_moved_is_close_to_the_experts_there_and_turns_to_the_green_cube(stack_demo):
+    from warp_check import expert_demo, grip_mm, yaw_off_deg
+    from warp_copies import Move, Warp
+
+    warp = Warp(stack_names())
+    yaw, goal_yaw = np.deg2rad(6), np.deg2rad(-8)
+    move = Move(pick=np.array([0.02, -0.015]), yaw=float(yaw), goal=np.array([-0.015, 0.02]), goal_yaw=float(goal_yaw))
+    there = expert_demo(STACK_SEED, move, "StackCubes-v0")
+    copy, miss = warp(stack_demo, move)
+    assert miss < 1e-4 and len(there[ACTION]) == len(stack_demo[ACTION])
+    assert grip_mm(warp, copy[ACTION], there[ACTION]).max() < 1.0
+    assert np.median(grip_mm(warp, stack_demo[ACTION], there[ACTION])) > 10
+    # the hand turns with the red cube at the grasp, then to the green cube's yaw over it, as the expert does
+    assert yaw_off_deg(warp, copy[ACTION], there[ACTION]).max() < 0.5
+    unmoved = yaw_off_deg(warp, stack_demo[ACTION], there[ACTION])
+    closed = np.flatnonzero(stack_demo[ACTION][:, 7] < 0.5)
+    assert unmoved[closed[0]] == pytest.approx(6, abs=0.5) and unmoved[closed[-1]] == pytest.approx(8, abs=0.5)
+    state_mm = grip_mm(warp, copy[OBS_STATE], there[OBS_STATE])
+    assert np.median(state_mm) < 1.0 and np.mean(state_mm < 2) > 0.6
+    np.testing.assert_array_equal(copy[ACTION][:, 7], stack_demo[ACTION][:, 7])
+    # every entry of environment_state, the offsets included, as the expert's there: before, while carried, after
+    for i, name in enumerate(stack_names()):
+        tolerance = 5e-3 if name.endswith("yaw") else 1.5e-3  # rad, m
+        for frame in (0, closed[0] + 10, -1):
+            assert copy[OBS_ENV_STATE][frame, i] == pytest.approx(there[OBS_ENV_STATE][frame, i], abs=tolerance), (
+                name,
+                frame,
+            )
+
+
+def test_stackcubes_layouts_are_drawn_in_the_cubes_squares(stack_demo):
+    from lerobot_env_panda.tasks.stack_cubes import BASE_REGION, MAX_YAW, PICK_REGION
+    from warp_copies import draw_move
+
+    state, n = stack_demo[OBS_ENV_STATE], stack_names()
+    moves = [draw_move(state, n, np.random.default_rng(seed)) for seed in range(50)]
+    for obj, key, region in (("red_cube", "pick", PICK_REGION), ("green_cube", "goal", BASE_REGION)):
+        new = np.array([state[0, n.index(f"{obj}_pos_x") :][:2] + getattr(m, key) for m in moves])
+        for axis, (low, high) in enumerate(region):
+            assert low - 1e-6 <= new[:, axis].min() and new[:, axis].max() <= high + 1e-6
+            assert np.ptp(new[:, axis]) > (high - low) / 2  # spread over the square
+        turns = np.array([getattr(m, "yaw" if key == "pick" else "goal_yaw") for m in moves])
+        yaws = state[0, n.index(f"{obj}_yaw")] + turns
+        assert np.abs(yaws).max() <= MAX_YAW + 1e-6 and np.ptp(yaws) > MAX_YAW
+
+
+def test_demos_of_another_task_are_refused_by_name():
+    from lerobot_env_panda.tasks.box_lid import BoxLid
+    from warp_copies import layout_of
+
+    with pytest.raises(SystemExit, match="neither RingInsertion's nor StackCubes'"):
+        layout_of(list(BoxLid.state_names(object_offsets=True)))
