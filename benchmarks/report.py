@@ -117,6 +117,9 @@ def _mean_of(dicts: list[dict], key: str) -> float | None:
     return statistics.mean(values) if values else None
 
 
+_MOVED = {("RingInsertion-v0",): "the red ring and stand", ("StackCubes-v0",): "the red and green cubes"}
+
+
 def markdown(profile, table: list[dict], machine: dict, missing: list[str], pairs: list[dict] = ()) -> str:
     executed = ", ".join(f"{k}={v}" for k, v in profile.eval_overrides.items()) or "the trained n_action_steps"
     data = f"{profile.n_demos} demos" + (" (listed seeds)" if profile.demo_seeds else "")
@@ -126,7 +129,7 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
     for n, what in (
         (profile.distractor_copies, "each with the distractors redrawn"),
         (profile.placing_copies, "each one's placing segment"),
-        (profile.warp_copies, "each moved to a new layout of the red ring and stand"),
+        (profile.warp_copies, f"each moved to a new layout of {_MOVED.get(profile.tasks, 'its objects')}"),
     ):
         data += f" + {n} copies of {what}" if n else ""
     if profile.pinch_segments_from:

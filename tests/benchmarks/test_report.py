@@ -236,6 +236,7 @@ def test_qil_is_paired_with_act_on_the_same_seed_and_episodes():
         ("cpu-4k-ring-copies", "30 demos + 4 copies of each with the distractors redrawn, "),
         ("cpu-4k-ring-placing", "30 demos + 4 copies of each one's placing segment, "),
         ("cpu-4k-ring-warp", "30 demos + 4 copies of each moved to a new layout of the red ring and stand, "),
+        ("cpu-demo-relative-warp", "30 demos + 4 copies of each moved to a new layout of the red and green cubes, "),
         (
             "cpu-4k-ring-warp-recovery",
             "`cpu-4k-ring-warp`'s training data + recovery episodes (driven by the `cpu-4k-ring-warp` QIL at 4000 "
@@ -246,7 +247,7 @@ def test_qil_is_paired_with_act_on_the_same_seed_and_episodes():
 def test_the_report_heading_names_what_the_profile_trains_on(profile, data):
     report = import_module("report")
     heading = report.markdown(report.PROFILES[profile], [], _MACHINE, []).splitlines()[0]
-    assert f"observations, {data}4000 steps" in heading
+    assert f"observations, {data}{report.PROFILES[profile].steps} steps" in heading
 
 
 def test_a_run_of_some_tasks_keeps_the_other_tasks_rows_in_the_report(tmp_path, monkeypatch):
