@@ -675,7 +675,8 @@ PROFILES = {
     ),
     # `cpu-demo-relative` plus 4 copies of each demo moved to new layouts of the two cubes (warp_copies.py): its
     # failures are cubes grasped and set down off the green one, the placement 30 layouts under-cover, which
-    # 100 demos fixed for ACT (96%). Do moved copies of the 30 do the same?
+    # 100 demos fixed for ACT (96%). Do moved copies of the 30 do the same? Measured (seeds 1-3): QIL 100, 100,
+    # 100% in both modes (92, 96, 94 without), ACT 100, 100, 100% (96, 90, 96): all 300 episodes stacked.
     "cpu-demo-relative-warp": _with_shared_arg(
         _DEMO,
         *_NO_DROPOUT,
