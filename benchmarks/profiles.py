@@ -688,7 +688,8 @@ PROFILES = {
     ),
     # The moved copies without the object offsets (`make demo`'s configuration at dropout 0 otherwise, training
     # seeds 2 and 3 as `cpu-demo-dropout0`, QIL 88, 90%, and `cpu-demo-nodropout`, ACT 86, 76%): is the cover of
-    # the layouts enough, or do the copies need the offsets beside them?
+    # the layouts enough, or do the copies need the offsets beside them? Measured: QIL 100, 100%, ACT 100, 100%:
+    # the cover is enough.
     "cpu-demo-warp": _with_shared_arg(_DEMO, *_NO_DROPOUT, name="cpu-demo-warp", qil_args=_QIL, warp_copies=4),
     # `cpu-demo-relative` (the best StackCubes configuration measured: QIL 94 +- 2) on the other two tasks,
     # StackCubes pooled from it: the configuration a user copies, measured on the whole suite. Training seed 2.
