@@ -54,7 +54,7 @@ def _ring_places(ring: np.ndarray, stand: np.ndarray, rng: np.random.Generator) 
         np.array([slots[np.argmin(np.abs(slots - xy[0]))], row]) + rng.uniform(-JITTER, JITTER, 2)
         for xy, row in ((ring, RING_ROW_Y), (stand, STAND_ROW_Y))
     ]
-    return new[0], new[1]
+    return tuple(new)
 
 
 def _cube_places(red: np.ndarray, green: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -137,11 +137,12 @@ def draw_move(env_state: np.ndarray, names: list[str], rng: np.random.Generator)
     layout = layout_of(names)
     pick, goal = (env_state[0, names.index(f"{obj}_pos_x") :][:2] for obj in (layout.pick, layout.goal))
     new_pick, new_goal = layout.places(pick, goal, rng)
-    yaws = [
-        rng.uniform(-layout.max_yaw, layout.max_yaw) - env_state[0, names.index(f"{obj}_yaw")]
-        for obj in (layout.pick, layout.goal)[: 1 + layout.goal_turns]
-    ]
-    return Move(new_pick - pick, float(yaws[0]), new_goal - goal, float(yaws[1]) if layout.goal_turns else None)
+
+    def turn(obj: str) -> float:
+        return float(rng.uniform(-layout.max_yaw, layout.max_yaw) - env_state[0, names.index(f"{obj}_yaw")])
+
+    yaw = turn(layout.pick)  # drawn before the goal's: the ring's layouts stay those drawn before
+    return Move(new_pick - pick, yaw, new_goal - goal, turn(layout.goal) if layout.goal_turns else None)
 
 
 def wrap(yaw: np.ndarray, period: float) -> np.ndarray:
