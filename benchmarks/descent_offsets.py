@@ -16,8 +16,8 @@ import json
 from pathlib import Path
 
 import numpy as np
-from demo_copies import read_episodes
 from lerobot.utils.constants import OBS_ENV_STATE
+from lerobot_env_panda.episodes import read_episodes
 from lerobot_env_panda.tasks.ring_insertion import RING_HALF_HEIGHT
 
 HERE = Path(__file__).parent

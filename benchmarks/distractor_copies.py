@@ -17,8 +17,9 @@ by the arm) is kept as an offset from its new place.
 from pathlib import Path
 
 import numpy as np
-from demo_copies import copies_parser, parse_copies_args, read_episodes, write_episodes
+from demo_copies import copies_parser, parse_copies_args
 from lerobot.utils.constants import OBS_ENV_STATE
+from lerobot_env_panda.episodes import read_episodes, write_episodes
 from lerobot_env_panda.tasks.ring_insertion import (
     JITTER,
     RING_ROW_Y,

@@ -22,8 +22,8 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from demo_copies import read_episodes, write_episodes
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from lerobot_env_panda.episodes import read_episodes, write_episodes
 from measure import CLOSED
 from tqdm import tqdm
 

@@ -13,9 +13,10 @@ demos plus such copies samples the placement more often without changing any lab
 from pathlib import Path
 
 import numpy as np
-from demo_copies import copies_parser, parse_copies_args, read_episodes, write_episodes
+from demo_copies import copies_parser, parse_copies_args
 from fit_error import PLACING, placing_mask
 from lerobot.utils.constants import OBS_ENV_STATE
+from lerobot_env_panda.episodes import read_episodes, write_episodes
 from tqdm import tqdm
 
 

@@ -24,9 +24,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-from demo_copies import read_episodes, write_episodes
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
 from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot_env_panda.episodes import read_episodes, write_episodes
 from tqdm import tqdm
 
 register_third_party_plugins()

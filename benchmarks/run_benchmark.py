@@ -95,9 +95,9 @@ def training_data(profile: Profile, task: str) -> Path:
         make = partial(write_copies, copies=profile.distractor_copies, rows=profile.redrawn_rows)
         return made_beside(record_demos(profile, task), f"_copies{profile.distractor_copies}", make)
     if profile.warp_copies:
-        from warp_copies import write_warp_copies
+        from lerobot_env_panda.moved_demos import write_moved_copies
 
-        make = partial(write_warp_copies, copies=profile.warp_copies)
+        make = partial(write_moved_copies, copies=profile.warp_copies)
         return made_beside(record_demos(profile, task), f"_warp{profile.warp_copies}", make)
     if profile.recovery_from is None:
         return record_demos(profile, task)

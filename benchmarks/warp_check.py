@@ -18,11 +18,11 @@ import gymnasium as gym
 import matplotlib
 import numpy as np
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
+from lerobot_env_panda.moved_demos import LAYOUTS, Move, Warp, draw_move
 from lerobot_env_panda.record import rollout
 from lerobot_env_panda.tasks import TASKS
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat
 from tqdm import tqdm
-from warp_copies import LAYOUTS, Move, Warp, draw_move
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402

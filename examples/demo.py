@@ -3,12 +3,14 @@
 Everything goes through the real command-line tools, into `outputs/demo/`:
 
     data/    30 StackCubes-v0 expert demonstrations (LeRobotDataset v3), written by lerobot-panda-record
+    data_moved4/  those 30 plus 4 copies of each moved to new layouts of the two cubes (lerobot-panda-move-demos)
     train/   the lerobot-train run (checkpoints, train_config.json); it evaluates in the sim at its end
     eval/    lerobot-eval on the final checkpoint: eval_info.json and episode videos
     *.log    the full output of each tool
 
 Sized for a 2-core CPU with no GPU (15-20 minutes on this project's machine): state observations (joint
-state, object poses and the red cube's offsets from the gripper and from its goal) and a small transformer.
+state, object poses and the red cube's offsets from the gripper and from its goal), a small transformer, and
+the 30 demos' moved copies as training data (`--copies 0` trains on the 30 alone).
 Rerunning resumes or skips whatever is already complete.
 The full-size, image-based configuration is in the README ("Full-size configuration").
 """
@@ -107,12 +109,30 @@ def train(out: Path, data: Path, steps: int) -> Path:
     return last / "pretrained_model"
 
 
+def move_demos(demos: Path, copies: int, out: Path) -> Path:
+    """The demos and `copies` moved copies of each at `out`, written unless they are there already (the tool
+    writes through `out.partial`, so `out` is whole); copies of another recording are refused."""
+    expected = json.loads((demos / "meta" / "info.json").read_text())["total_episodes"] * (copies + 1)
+    if out.exists():
+        total = json.loads((out / "meta" / "info.json").read_text())["total_episodes"]
+        if total != expected:
+            sys.exit(f"{out} holds {total} episodes, not {expected}: remove it to move the demos again")
+        print(f"moved copies already written ({total} episodes)")
+        return out
+    move = [str(BIN / "lerobot-panda-move-demos"), "--demos", str(demos), "--out", str(out), "--copies", str(copies)]
+    run(move, out.parent / "move.log")
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"))
     parser.add_argument("--episodes", type=int, default=30, help="expert demonstrations to record")
     parser.add_argument("--steps", type=int, default=3000, help="training steps")
     parser.add_argument("--eval-episodes", type=int, default=50)
+    parser.add_argument(
+        "--copies", type=int, default=4, help="moved copies of each demo to train on beside it (0: the demos alone)"
+    )
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -122,6 +142,8 @@ def main() -> None:
     record += ["--repo-id", f"local/panda_{TASK.lower()}", "--root", str(data), "--obs-type", OBS_TYPE, "--seed", "0"]
     record += ["--object-offsets"]
     run(record, args.out / "record.log")
+    if args.copies:
+        data = move_demos(data, args.copies, args.out / f"data_moved{args.copies}")
 
     checkpoint = train(args.out, data, args.steps)
 
@@ -137,7 +159,8 @@ def main() -> None:
         f"\nQIL on {TASK}: success {overall['pc_success']:.1f}% over {overall['n_episodes']} episodes "
         f"(seeds 100000+, unseen in the demos), avg max reward {overall['avg_max_reward']:.2f} "
         f"of 2 subtasks, {minutes:.1f} min in all.\n"
-        f"  checkpoint: {checkpoint}\n  eval videos: {eval_dir / 'videos'}\n  logs: {args.out}/*.log"
+        f"  training data: {data}\n  checkpoint: {checkpoint}\n"
+        f"  eval videos: {eval_dir / 'videos'}\n  logs: {args.out}/*.log"
     )
 
 

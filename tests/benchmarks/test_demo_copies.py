@@ -23,9 +23,9 @@ def test_an_existing_out_root_is_refused_and_left_as_it_was(tmp_path, monkeypatc
 
 
 def test_a_root_that_is_not_a_dataset_is_refused_without_a_hub_lookup(tmp_path):
-    from demo_copies import read_episodes
+    from lerobot_env_panda.episodes import read_episodes
 
     (tmp_path / "empty").mkdir()
     for root in (tmp_path / "missing", tmp_path / "empty"):
-        with pytest.raises(SystemExit, match="is not a LeRobotDataset root"):
+        with pytest.raises(ValueError, match="is not a LeRobotDataset root"):
             read_episodes(root)

@@ -132,14 +132,30 @@ def test_every_profile_pools_and_shares_only_runs_of_its_own_settings():
 
 
 @pytest.mark.parametrize(
-    ("module", "writer", "profile_name", "suffix", "task_arg", "clash"),
+    ("module", "writer", "profile_name", "suffix", "task_arg", "field", "clash"),
     [
-        ("placing_copies", "write_placing_copies", "cpu-4k-ring-placing", "_placing4", True, "distractor_copies"),
-        ("warp_copies", "write_warp_copies", "cpu-4k-ring-warp", "_warp4", False, "placing_copies"),
+        (
+            "placing_copies",
+            "write_placing_copies",
+            "cpu-4k-ring-placing",
+            "_placing4",
+            True,
+            "placing_copies",
+            "distractor_copies",
+        ),
+        (
+            "lerobot_env_panda.moved_demos",
+            "write_moved_copies",
+            "cpu-4k-ring-warp",
+            "_warp4",
+            False,
+            "warp_copies",
+            "placing_copies",
+        ),
     ],
 )
 def test_a_copies_profile_trains_on_copies_made_once_beside_its_demos(
-    monkeypatch, tmp_path, module, writer, profile_name, suffix, task_arg, clash
+    monkeypatch, tmp_path, module, writer, profile_name, suffix, task_arg, field, clash
 ):
     import importlib
     from dataclasses import replace
@@ -159,7 +175,7 @@ def test_a_copies_profile_trains_on_copies_made_once_beside_its_demos(
     (tmp_path / f"ring{suffix}").mkdir()
     run_benchmark.training_data(profile, "RingInsertion-v0")
     assert len(written) == 1  # made once
-    with pytest.raises(ValueError, match=f"`{module}` (copies|moves)"):
+    with pytest.raises(ValueError, match=f"`{field}` (copies|moves)"):
         replace(profile, **{clash: 4})
 
 

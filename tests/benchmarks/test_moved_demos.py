@@ -1,4 +1,4 @@
-"""warp_copies.py: a demo moved to another layout against the expert's own demo there, and what the copies write."""
+"""lerobot_env_panda.moved_demos: a demo moved to another layout against the expert's own demo there, and the copies."""
 
 import numpy as np
 import pytest
@@ -19,14 +19,14 @@ def as_episode(frames: list[dict]) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def warp():
-    from warp_copies import Warp
+    from lerobot_env_panda.moved_demos import Warp
 
     return Warp(names())
 
 
 def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert_frames, warp):
+    from lerobot_env_panda.moved_demos import Move
     from warp_check import expert_demo, grip_mm, yaw_off_deg
-    from warp_copies import Move
 
     move = Move(pick=np.array([0.01, -0.008]), yaw=float(np.deg2rad(6)), goal=np.array([-0.012, 0.01]))
     demo, there = as_episode(ring_expert_frames), expert_demo(RING_SEED, move)
@@ -61,8 +61,8 @@ def test_a_demo_moved_to_a_layout_is_close_to_the_experts_demo_there(ring_expert
 
 
 def test_drawn_layouts_stay_in_the_tasks_ranges(ring_expert_frames):
+    from lerobot_env_panda.moved_demos import LAYOUTS, draw_move
     from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SLOTS_X, STAND_ROW_Y
-    from warp_copies import LAYOUTS, draw_move
 
     state = as_episode(ring_expert_frames)[OBS_ENV_STATE]
     n = names()
@@ -79,12 +79,12 @@ def test_drawn_layouts_stay_in_the_tasks_ranges(ring_expert_frames):
     assert all(m.goal_yaw is None for m in moves)  # the stand has no yaw: the hand keeps the ring's turn
 
 
-def test_write_warp_copies_keeps_the_demos_and_adds_moved_ones(ring_expert_frames, tmp_path):
+def test_write_moved_copies_keeps_the_demos_and_adds_moved_ones(ring_expert_frames, tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from warp_copies import write_warp_copies
+    from lerobot_env_panda.moved_demos import write_moved_copies
 
     demos = write_ring_demos(tmp_path / "demos", [ring_expert_frames])
-    stats = write_warp_copies(demos, tmp_path / "out", copies=2, seed=1)
+    stats = write_moved_copies(demos, tmp_path / "out", copies=2, seed=1)
     assert stats["episodes"] == 3 and stats["ik_miss_mm_max"] < 1.0
     assert not (tmp_path / "out.partial").exists()
     table = LeRobotDataset("local/out", root=tmp_path / "out").hf_dataset.with_format("numpy")
@@ -93,8 +93,8 @@ def test_write_warp_copies_keeps_the_demos_and_adds_moved_ones(ring_expert_frame
     np.testing.assert_allclose(state[episode == 0], demo, atol=1e-7)  # the demo first, as recorded
     firsts = [state[episode == e][0, :2] for e in range(3)]
     assert min(np.linalg.norm(a - b) for a, b in [(firsts[0], firsts[1]), (firsts[1], firsts[2])]) > 1e-3
-    with pytest.raises(SystemExit, match="at least 1"):
-        write_warp_copies(demos, tmp_path / "none", copies=0)
+    with pytest.raises(ValueError, match="at least 1"):
+        write_moved_copies(demos, tmp_path / "none", copies=0)
     assert not (tmp_path / "none").exists() and not (tmp_path / "none.partial").exists()
 
 
@@ -116,8 +116,8 @@ def stack_names() -> list[str]:
 
 
 def test_a_stackcubes_demo_moved_is_close_to_the_experts_there_and_turns_to_the_green_cube(stack_demo):
+    from lerobot_env_panda.moved_demos import Move, Warp
     from warp_check import expert_demo, grip_mm, yaw_off_deg
-    from warp_copies import Move, Warp
 
     warp = Warp(stack_names())
     yaw, goal_yaw = np.deg2rad(6), np.deg2rad(-8)
@@ -146,8 +146,8 @@ def test_a_stackcubes_demo_moved_is_close_to_the_experts_there_and_turns_to_the_
 
 
 def test_stackcubes_layouts_are_drawn_in_the_cubes_squares(stack_demo):
+    from lerobot_env_panda.moved_demos import draw_move
     from lerobot_env_panda.tasks.stack_cubes import BASE_REGION, MAX_YAW, PICK_REGION
-    from warp_copies import draw_move
 
     state, n = stack_demo[OBS_ENV_STATE], stack_names()
     moves = [draw_move(state, n, np.random.default_rng(seed)) for seed in range(50)]
@@ -162,8 +162,11 @@ def test_stackcubes_layouts_are_drawn_in_the_cubes_squares(stack_demo):
 
 
 def test_demos_of_another_task_are_refused_by_name():
+    from lerobot_env_panda.moved_demos import layout_of
     from lerobot_env_panda.tasks.box_lid import BoxLid
-    from warp_copies import layout_of
+    from lerobot_env_panda.tasks.ring_insertion import RingInsertion
 
-    with pytest.raises(SystemExit, match="neither RingInsertion's nor StackCubes'"):
+    with pytest.raises(ValueError, match="neither RingInsertion's nor StackCubes'"):
         layout_of(list(BoxLid.state_names(object_offsets=True)))
+    with pytest.raises(ValueError, match="by position: only demos recorded without --sort-distractors"):
+        layout_of(list(RingInsertion.state_names(object_offsets=True, sort_distractors=True)))

@@ -1,11 +1,12 @@
-"""Demos plus copies moved to other layouts of the object the expert picks and the one it places it on.
+"""``lerobot-panda-move-demos``: a state dataset of demos plus copies of each moved to new layouts.
 
-The policies pick and place well where the 30 demo layouts are dense and miss where they leave gaps
-(RingInsertion: a ring turned clockwise, a corner of a slot, and an aim 4-6 mm off over the peg; StackCubes: a
-cube placed 1-3 cm off on new layouts; "Where the pick fails", "Where StackCubes fails" in
-benchmarks/README.md). A scripted expert's motion is a function of where those two objects lie (the ring
-expert ignores the distractors, `distractor_copies.py`), and its phases last the same number of steps on
-every layout, so a demo can be moved to another layout of the two.
+    lerobot-panda-move-demos --demos <root of 30 demos> --out <new root> [--copies 4] [--seed 0]
+
+Policies trained on 30 demos pick and place well where the 30 layouts are dense and miss where they leave
+gaps: on StackCubes a cube set down 1-3 cm off the green one on a new layout, on RingInsertion a ring turned
+or placed where few demos were. A scripted expert's motion is a function of where the object it picks and
+the goal it places it on lie (RingInsertion's expert ignores the distractors), and its phases last the same
+number of steps on every layout, so a demo can be moved to another layout of those two objects.
 
 A copy draws a new place and yaw for the picked object and a new place (StackCubes: and yaw) for the goal the
 way the task lays them out (`LAYOUTS`: RingInsertion's red ring and red stand in the slots they have in the
@@ -15,31 +16,47 @@ recorded joints and the joint targets alike (forward kinematics), by a blend of 
 arm's start, growing to the picked object's move as the hand reaches it, then from that to the goal's as it
 carries the object over (by the pose's own progress along the way). The hand turns with the picked object's
 yaw as it reaches it, and while carrying to the goal's yaw where the expert aligns the object with it
-(StackCubes' `_above_base`; the ring keeps its turn). The moved poses are solved back to joints by the arm's
-IK (`ArmIK`, pulled towards the recorded joints, so the posture changes least). The picked object's entries
-move by their own progress the same way, the goal's by its move; the offsets are recomputed from the moved
-poses. The arm's lag behind its targets is kept as recorded rather than simulated, so a copy approximates
-the demo the expert would record on that layout (`warp_check.py` measures how closely;
-`tests/benchmarks/test_warp_copies.py` on one layout per task).
+(StackCubes); the ring keeps its turn. The moved poses are solved back to joints by the arm's IK (`ArmIK`,
+pulled towards the recorded joints, so the posture changes least). The picked object's `environment_state`
+entries move by their own progress the same way, the goal's by its move; the object offsets
+(`--object-offsets`) are recomputed from the moved poses. The arm's lag behind its targets is kept as
+recorded rather than simulated, so a copy approximates the demo the expert would record on that layout: the
+joint targets put the hand within about 1 mm of the expert's own there (the benchmarks' `warp_check.py`).
 
-    python benchmarks/warp_copies.py --demos <30-demo root> --out <root> --copies 4
+Only StackCubes and RingInsertion state demos (`--obs-type state`, RingInsertion's listed by colour, without
+`--fine-offsets`) can be moved; BoxLid has no picked object to move. The output is written through a
+``.partial`` directory renamed into place when complete, so an interrupted run leaves no half dataset, and an
+existing ``--out`` is refused untouched.
 """
 
+from __future__ import annotations
+
+import argparse
+import json
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from demo_copies import copies_parser, parse_copies_args, read_episodes, write_episodes
-from distractor_copies import check_layout
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
+from tqdm import tqdm
+
+from lerobot_env_panda.episodes import read_episodes, write_episodes
 from lerobot_env_panda.kinematics import ArmIK
 from lerobot_env_panda.panda_env import HOME_QPOS
 from lerobot_env_panda.tasks import stack_cubes
-from lerobot_env_panda.tasks.ring_insertion import JITTER, RING_ROW_Y, RING_SEGMENTS, RING_SLOTS_X, STAND_ROW_Y
-from measure import CLOSED
-from tqdm import tqdm
+from lerobot_env_panda.tasks.ring_insertion import (
+    JITTER,
+    RING_ROW_Y,
+    RING_SEGMENTS,
+    RING_SLOTS_X,
+    STAND_ROW_Y,
+    RingInsertion,
+)
+
+CLOSED = 0.5  # a gripper command (0 closed, 1 open) below this closes the fingers: where the carry starts
 
 IK_TOLERANCE = 1e-3  # m: a moved pose the arm cannot reach closer than this makes the layout redrawn
 DRAWS = 20  # layouts tried per copy before giving up on a demo
@@ -107,13 +124,16 @@ LAYOUTS = {
 
 def layout_of(names: list[str]) -> Layout:
     """The task whose demos list `environment_state` as `names` (RingInsertion's by colour)."""
+    for task in (RingInsertion, stack_cubes.StackCubes):
+        expected = list(task.env_state_names)
+        if names[: len(expected)] == expected:
+            return LAYOUTS[f"{task.__name__}-v0"]
     if "red_ring_pos_x" in names:
-        check_layout(names)
-        return LAYOUTS["RingInsertion-v0"]
-    expected = list(stack_cubes.StackCubes.env_state_names)
-    if names[: len(expected)] == expected:
-        return LAYOUTS["StackCubes-v0"]
-    raise SystemExit(f"{OBS_ENV_STATE} {names} is neither RingInsertion's nor StackCubes': only those can be moved")
+        raise ValueError(
+            f"{OBS_ENV_STATE} {names} lists RingInsertion's distractors by position: only demos recorded "
+            "without --sort-distractors can be moved"
+        )
+    raise ValueError(f"{OBS_ENV_STATE} {names} is neither RingInsertion's nor StackCubes': only those can be moved")
 
 
 @dataclass(frozen=True)
@@ -200,7 +220,7 @@ class Warp:
         pick0, goal = env_state[0, p : p + 2].copy(), env_state[0, g : g + 2].copy()
         closed = np.flatnonzero(episode[ACTION][:, 7] < CLOSED)
         if not len(closed):
-            raise SystemExit(f"an episode never closes the gripper: not a finished {layout.task} demo")
+            raise ValueError(f"an episode never closes the gripper: not a finished {layout.task} demo")
         state, action = episode[OBS_STATE].astype(float), episode[ACTION].astype(float)
         state[:, :7], grip, new_grip, miss_s = self.joints(state[:, :7], closed[0], pick0, goal, move)
         action[:, :7], _, _, miss_a = self.joints(action[:, :7], closed[0], pick0, goal, move)
@@ -228,17 +248,17 @@ class Warp:
         }, max(miss_s, miss_a)
 
 
-def write_warp_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dict:
+def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dict:
     """Write the demos and `copies` moved copies of each (all of the first copy, then all of the next, ...) to
     `out`, through a `.partial` directory renamed into place when complete. A layout whose moved poses the arm
     cannot reach within `IK_TOLERANCE` is redrawn."""
     if copies < 1:
-        raise SystemExit(f"--copies must be at least 1, not {copies}")
+        raise ValueError(f"--copies must be at least 1, not {copies}")
     source, keys, episodes = read_episodes(demos)
     names = list(source.meta.features[OBS_ENV_STATE]["names"])
     layout_of(names)
     if any(name.startswith("fine_") for name in names):
-        raise SystemExit(f"{demos} has fine offsets: only demos without --fine-offsets can be moved")
+        raise ValueError(f"{demos} has fine offsets: only demos without --fine-offsets can be moved")
     warp, rng = Warp(names), np.random.default_rng(seed)
     moved, redrawn, misses = [], 0, []
     for _ in tqdm(range(copies), desc="moved copies", unit="set"):
@@ -249,7 +269,7 @@ def write_warp_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dic
                     break
                 redrawn += 1
             else:
-                raise SystemExit(f"episode {index}: no layout of {DRAWS} drawn reachable within {IK_TOLERANCE} m")
+                raise ValueError(f"episode {index}: no layout of {DRAWS} drawn reachable within {IK_TOLERANCE} m")
             moved.append(copy)
             misses.append(miss)
     write_episodes(out, source, keys, [*episodes, *moved])
@@ -261,15 +281,28 @@ def write_warp_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dic
     }
 
 
-def main() -> None:
-    parser = copies_parser(
-        __doc__,
-        "root of a RingInsertion or StackCubes state dataset",
-        "moved copies of each demo, beside the demo itself",
-    )
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--demos", type=Path, required=True, help="root of a StackCubes or RingInsertion state dataset")
+    parser.add_argument("--out", type=Path, required=True, help="root to write: the demos, then the copies")
+    parser.add_argument("--copies", type=int, default=4, help="moved copies of each demo, beside the demo itself")
     parser.add_argument("--seed", type=int, default=0, help="seed of the drawn layouts")
-    args = parse_copies_args(parser)
-    print(write_warp_copies(args.demos, args.out, args.copies, args.seed))
+    args = parser.parse_args(argv)
+    if args.out.exists():
+        parser.error(f"`--out` {args.out} exists: not overwritten; choose a new directory")
+    if args.copies < 1:
+        parser.error(f"`--copies` ({args.copies}) must be >= 1")
+    return args
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    try:
+        report = write_moved_copies(args.demos, args.out, args.copies, args.seed)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    print(json.dumps({"root": str(args.out), **report}, indent=2))
 
 
 if __name__ == "__main__":
