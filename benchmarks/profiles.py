@@ -49,8 +49,9 @@ class Profile:
     # train on the demos plus this many copies of each one's placing segment (placing_copies.py): the
     # frames from the carried object's arrival near its target's axis to the end, sampled more often
     placing_copies: int = 0
-    # train on the demos plus this many copies of each moved to a new layout of RingInsertion's red ring and
-    # stand (warp_copies.py): the expert's motion carried to layouts the 30 demos leave out, by FK and IK
+    # train on the demos plus this many copies of each moved to a new layout of the picked object and its goal
+    # (RingInsertion's red ring and stand, StackCubes' cubes; lerobot-panda-move-demos): the expert's motion
+    # carried to layouts the 30 demos leave out, by FK and IK
     warp_copies: int = 0
     # (profile, "pinch" | "lift"): that profile's training data (demos by another expert: `grasp_misses`) joins
     # this one's from the pinch or the lift on (pinch_segments.py): the placement from pinches this profile's
@@ -661,6 +662,11 @@ PROFILES = {
     # `cpu` table's 12000 steps: dropout 0 (`cpu-stack-nodropout`: QIL 80%, ACT 84% on seed 1) and the
     # object offsets (`cpu-relative`: 88 / 88%). Does QIL reach 95% on StackCubes at the table's length?
     # Measured (seed 1): QIL 90 / 90%, ACT 92%: level, no gain over the offsets alone, short of 95%.
+    # The `cpu` table's StackCubes configuration (12000 steps, dropout 0.1, no object offsets) on the 30 demos
+    # plus 4 moved copies of each: the copies stacked every episode at `make demo`'s 3000 steps with and
+    # without the offsets (`cpu-demo-relative-warp`, `cpu-demo-warp`); do they lift the table's own setting
+    # (seed 1: QIL 82 / 82%, ACT 64%) to 95%?
+    "cpu-stack-warp": replace(_CPU, name="cpu-stack-warp", tasks=("StackCubes-v0",), warp_copies=4),
     "cpu-stack-relative-nodropout": _with_shared_arg(
         _CPU, *_NO_DROPOUT, name="cpu-stack-relative-nodropout", tasks=("StackCubes-v0",), object_offsets=True
     ),
@@ -673,10 +679,11 @@ PROFILES = {
     "cpu-demo-relative": _with_shared_arg(
         _DEMO, *_NO_DROPOUT, name="cpu-demo-relative", qil_args=_QIL, object_offsets=True, train_seeds=(1, 2, 3)
     ),
-    # `cpu-demo-relative` plus 4 copies of each demo moved to new layouts of the two cubes (warp_copies.py): its
-    # failures are cubes grasped and set down off the green one, the placement 30 layouts under-cover, which
-    # 100 demos fixed for ACT (96%). Do moved copies of the 30 do the same? Measured (seeds 1-3): QIL 100, 100,
-    # 100% in both modes (92, 96, 94 without), ACT 100, 100, 100% (96, 90, 96): all 300 episodes stacked.
+    # `cpu-demo-relative` plus 4 copies of each demo moved to new layouts of the two cubes
+    # (lerobot-panda-move-demos): its failures are cubes grasped and set down off the green one, the placement
+    # 30 layouts under-cover, which 100 demos fixed for ACT (96%). Do moved copies of the 30 do the same?
+    # Measured (seeds 1-3): QIL 100, 100, 100% in both modes (92, 96, 94 without), ACT 100, 100, 100% (96, 90, 96):
+    # all 300 episodes stacked.
     "cpu-demo-relative-warp": _with_shared_arg(
         _DEMO,
         *_NO_DROPOUT,

@@ -1,7 +1,7 @@
-"""How close a demo moved by `warp_copies.py` is to the demo the expert records on the moved layout itself.
+"""How close a demo moved by `lerobot-panda-move-demos` is to the demo the expert records on the moved layout.
 
 For each of the first `--layouts` demo seeds of `--task` it records the expert there, draws `--moves` new layouts
-of the picked object and its goal (`warp_copies.draw_move`), records the expert on each (the same seed with the two
+of the picked object and its goal (`moved_demos.draw_move`), records the expert on each (the same seed with the two
 objects re-posed before the first step) and moves the first demo there. Per frame it compares the grip site
 (forward kinematics) of the moved joint targets and recorded joints with the expert's, against the unmoved demo's.
 
@@ -144,7 +144,7 @@ def write(result: dict) -> None:
     rows = summary(result)
     out.with_suffix(".json").write_text(json.dumps({**result, "summary": rows}, indent=1))
     lines = [
-        f"# {task} demos moved by warp_copies.py against the expert's own demos on the moved layouts",
+        f"# {task} demos moved by lerobot-panda-move-demos against the expert's own demos on the moved layouts",
         "",
         f"{len(result['pairs'])} moved demos: demo seeds 0-{result['layouts'] - 1}, {result['moves']} drawn "
         f"layouts each (`python benchmarks/warp_check.py --task {task} --layouts {result['layouts']} "

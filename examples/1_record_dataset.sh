@@ -11,4 +11,7 @@ lerobot-panda-record --task StackCubes-v0 --episodes 30 \
 # both QIL and ACT (train and evaluate it with --env.obs_type=state --env.object_offsets=true):
 #   lerobot-panda-record --task StackCubes-v0 --episodes 30 --repo-id local/panda_stack_state \
 #       --root outputs/datasets/panda_stack_state --obs-type state --object-offsets
+# ...and 4 copies of each of those demos moved to new layouts of the two cubes (150 episodes, what `make demo`
+# trains on; state datasets of StackCubes or RingInsertion only):
+#   lerobot-panda-move-demos --demos outputs/datasets/panda_stack_state --out outputs/datasets/panda_stack_moved4
 # See an expert episode as a contact sheet:  python -m lerobot_env_panda.visualize --help
