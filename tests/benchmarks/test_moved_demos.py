@@ -170,3 +170,26 @@ def test_demos_of_another_task_are_refused_by_name():
         layout_of(list(BoxLid.state_names(object_offsets=True)))
     with pytest.raises(ValueError, match="by position: only demos recorded without --sort-distractors"):
         layout_of(list(RingInsertion.state_names(object_offsets=True, sort_distractors=True)))
+
+
+def test_an_interrupted_write_leaves_no_dataset_and_a_rerun_writes_it_whole(ring_expert_frames, tmp_path, monkeypatch):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot_env_panda.moved_demos import write_moved_copies
+
+    demos = write_ring_demos(tmp_path / "demos", [ring_expert_frames])
+    save, saved = LeRobotDataset.save_episode, []
+
+    def save_then_stop(self, *args, **kwargs):  # Ctrl-C after the second episode is on disk
+        save(self, *args, **kwargs)
+        saved.append(1)
+        if len(saved) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(LeRobotDataset, "save_episode", save_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        write_moved_copies(demos, tmp_path / "out", copies=2, seed=1)
+    assert not (tmp_path / "out").exists() and (tmp_path / "out.partial").exists()  # no half dataset where looked for
+    monkeypatch.setattr(LeRobotDataset, "save_episode", save)
+    assert write_moved_copies(demos, tmp_path / "out", copies=2, seed=1)["episodes"] == 3
+    assert not (tmp_path / "out.partial").exists()
+    assert LeRobotDataset("local/out", root=tmp_path / "out").meta.total_episodes == 3

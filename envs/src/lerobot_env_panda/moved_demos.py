@@ -91,7 +91,7 @@ class Layout:
     from_goal: str  # the prefix of the picked object's offset from its goal ("<from_goal>_x")
     period: float  # rad: the objects look the same after this turn (yaws are observed modulo it)
     max_yaw: float  # rad: the task's yaws are uniform in +- this
-    places: Places
+    places: Places  # (demo pick xy, demo goal xy, rng) -> their new places, drawn as the task draws them
     goal_turns: bool  # the goal has a yaw, and the expert turns the carried object to it
 
 
