@@ -108,8 +108,9 @@ def handover_episode(policy, pre, post, env, seed: int, handover: Handover) -> d
     return {"seed": seed, "outcome": outcome, "frames": frames if success else [], **start}
 
 
-def write_episodes(root: Path, episodes: list[dict], offsets: dict[str, bool]) -> None:
-    """`episodes`' frames as a dataset at `root`, with the env's offset options `offsets`."""
+def write_recoveries(root: Path, episodes: list[dict], offsets: dict[str, bool]) -> None:
+    """The recovered `episodes` (their rolled-out frames) as a dataset at `root`, with the env's offset options
+    `offsets` (the demos edited as arrays go through `lerobot_env_panda.episodes` instead)."""
     ds = LeRobotDataset.create(
         "local/recovery",
         fps=CONTROL_HZ,
@@ -138,7 +139,7 @@ def build(
         raise SystemExit("no recovery episode was kept: the expert never recovered from the policy's states")
     work = out.with_name(out.name + ".partial")
     shutil.rmtree(work, ignore_errors=True)
-    write_episodes(work / "recovery", kept, checkpoint_offsets(checkpoint, TASK))
+    write_recoveries(work / "recovery", kept, checkpoint_offsets(checkpoint, TASK))
     aggregate_datasets(
         ["local/demos", "local/recovery"], f"local/{out.name}", roots=[demos, work / "recovery"], aggr_root=work / "all"
     )
