@@ -14,9 +14,11 @@ from tests.envs.helpers import VENV_BIN, run_cli
 RECORD, MOVE = str(VENV_BIN / "lerobot-panda-record"), str(VENV_BIN / "lerobot-panda-move-demos")
 
 
-def record(root, task: str, episodes: int) -> None:
-    run_cli([RECORD, "--task", task, "--episodes", str(episodes), "--repo-id", "local/demos", "--root", str(root),
-             "--obs-type", "state", "--object-offsets", "--seed", "20"])  # fmt: skip
+def record(root, task: str, episodes: int, obs_type: str = "state") -> None:
+    args = ["--task", task, "--episodes", str(episodes), "--repo-id", "local/demos", "--root", str(root)]
+    run_cli(
+        [RECORD, *args, "--obs-type", obs_type, "--width", "32", "--height", "32", "--object-offsets", "--seed", "20"]
+    )
 
 
 def columns(root) -> dict[str, np.ndarray]:
@@ -76,3 +78,10 @@ def test_boxlid_demos_are_refused_by_name_and_nothing_is_written(tmp_path):
     assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()
     result = run_cli([MOVE, "--demos", str(tmp_path / "missing"), "--out", str(tmp_path / "out")], check=False)
     assert result.returncode == 2 and "is not a LeRobotDataset root" in result.stderr
+
+
+def test_camera_demos_are_refused_rather_than_copied_without_their_videos(tmp_path):
+    record(tmp_path / "pixels", "StackCubes-v0", episodes=1, obs_type="pixels_state")
+    result = run_cli([MOVE, "--demos", str(tmp_path / "pixels"), "--out", str(tmp_path / "out")], check=False)
+    assert result.returncode == 2 and "only state demos (`--obs-type state`" in result.stderr
+    assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()

@@ -255,6 +255,11 @@ def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> di
     if copies < 1:
         raise ValueError(f"--copies must be at least 1, not {copies}")
     source, keys, episodes = read_episodes(demos)
+    if OBS_ENV_STATE not in source.meta.features or source.meta.video_keys:  # the copies would drop the videos
+        raise ValueError(
+            f"{demos} holds {sorted(source.meta.features)}: only state demos (`--obs-type state`, "
+            f"{OBS_ENV_STATE} and no cameras) can be moved"
+        )
     names = list(source.meta.features[OBS_ENV_STATE]["names"])
     layout_of(names)
     if any(name.startswith("fine_") for name in names):
