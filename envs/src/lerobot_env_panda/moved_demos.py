@@ -295,8 +295,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.out.exists():
         parser.error(f"`--out` {args.out} exists: not overwritten; choose a new directory")
-    if args.copies < 1:
-        parser.error(f"`--copies` ({args.copies}) must be >= 1")
     return args
 
 
