@@ -666,8 +666,11 @@ PROFILES = {
     # plus 4 moved copies of each: the copies stacked every episode at `make demo`'s 3000 steps with and
     # without the offsets (`cpu-demo-relative-warp`, `cpu-demo-warp`); do they lift the table's own setting
     # (seed 1: QIL 82 / 82%, ACT 64%) to 95%? Measured (seed 1): QIL 100 / 100%, ACT 100% (9 / 0 and 18 / 0
-    # episodes); ACT's step time is not comparable (a `make test` ran beside it).
-    "cpu-stack-warp": replace(_CPU, name="cpu-stack-warp", tasks=("StackCubes-v0",), warp_copies=4),
+    # episodes); ACT's step time is not comparable (a `make test` ran beside it). Seeds 2 and 3 make it three
+    # seeds, as the `cpu` table's StackCubes row.
+    "cpu-stack-warp": replace(
+        _CPU, name="cpu-stack-warp", tasks=("StackCubes-v0",), warp_copies=4, train_seeds=(1, 2, 3)
+    ),
     "cpu-stack-relative-nodropout": _with_shared_arg(
         _CPU, *_NO_DROPOUT, name="cpu-stack-relative-nodropout", tasks=("StackCubes-v0",), object_offsets=True
     ),
