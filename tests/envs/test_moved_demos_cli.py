@@ -85,3 +85,11 @@ def test_camera_demos_are_refused_rather_than_copied_without_their_videos(tmp_pa
     result = run_cli([MOVE, "--demos", str(tmp_path / "pixels"), "--out", str(tmp_path / "out")], check=False)
     assert result.returncode == 2 and "only state demos (`--obs-type state`" in result.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()
+
+
+@pytest.mark.parametrize("repo_id", [None, "no-user-part"])
+def test_push_to_hub_without_a_user_name_repo_id_is_refused_before_any_copy(stack_demos, tmp_path, repo_id):
+    args = [MOVE, "--demos", str(stack_demos), "--out", str(tmp_path / "out"), "--push-to-hub"]
+    result = run_cli(args + (["--repo-id", repo_id] if repo_id else []), check=False)
+    assert result.returncode == 2 and "`--push-to-hub` needs `--repo-id` 'user/name'" in result.stderr
+    assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()

@@ -1,6 +1,7 @@
 """``lerobot-panda-move-demos``: a state dataset of demos plus copies of each moved to new layouts.
 
     lerobot-panda-move-demos --demos <root of 30 demos> --out <new root> [--copies 4] [--seed 0]
+        [--push-to-hub --repo-id <user/name>]
 
 Policies trained on 30 demos pick and place well where the 30 layouts are dense and miss where they leave
 gaps: on StackCubes a cube set down 1-3 cm off the green one on a new layout, on RingInsertion a ring turned
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -40,6 +42,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from tqdm import tqdm
 
@@ -292,9 +295,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, required=True, help="root to write: the demos, then the copies")
     parser.add_argument("--copies", type=int, default=4, help="moved copies of each demo, beside the demo itself")
     parser.add_argument("--seed", type=int, default=0, help="seed of the drawn layouts")
+    parser.add_argument("--push-to-hub", action="store_true", help="push the written dataset to the Hub")
+    parser.add_argument("--repo-id", help="the Hub dataset to push to, 'user/name' (needed by `--push-to-hub`)")
     args = parser.parse_args(argv)
     if args.out.exists():
         parser.error(f"`--out` {args.out} exists: not overwritten; choose a new directory")
+    # Checked before the copies are made, so a bad id costs no minutes of IK.
+    if args.push_to_hub and not re.fullmatch(r"[\w.-]+/[\w.-]+", args.repo_id or ""):
+        parser.error(f"`--push-to-hub` needs `--repo-id` 'user/name', got {args.repo_id!r}")
     return args
 
 
@@ -306,6 +314,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
     print(json.dumps({"root": str(args.out), **report}, indent=2))
+    if args.push_to_hub:
+        LeRobotDataset(args.repo_id, root=args.out).push_to_hub()
 
 
 if __name__ == "__main__":
