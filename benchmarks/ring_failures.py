@@ -245,15 +245,15 @@ def _mm(value: float | None) -> str:
     return "-" if value is None else f"{value:.1f}"
 
 
-def write_markdown(out: Path, title: str, summaries: dict) -> str:
-    lines = [title, "", f"Clearance between ring and peg: {CLEARANCE_MM:.1f} mm.", ""]
-    lines.append(
+def outcome_table(summaries: dict) -> list[str]:
+    """One row per layout set: the outcomes, then where the held ring went and how the aims and pinches ran."""
+    lines = [
         "| layouts | episodes | " + " | ".join(OUTCOMES) + " | held, ring around the peg | held, ring back on the table"
         " | lowered onto the peg (entry offset <= clearance) | entry offset mm median | best aim mm median / p90 |"
         " ring in the hand at the entry, mm median: inserted / not | hand off the axis the ring's way: inserted / not |"
-        " first closed, mm off the ring's centre, median: picked / not |"
-    )
-    lines.append("|---" * (len(OUTCOMES) + 10) + "|")
+        " first closed, mm off the ring's centre, median: picked / not |",
+        "|---" * (len(OUTCOMES) + 10) + "|",
+    ]
     for name, s in summaries.items():
         cells = " | ".join(str(s["outcomes"][o]) for o in OUTCOMES)
         lines.append(
@@ -265,9 +265,13 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
             f"{s.get('hand_adds_inserted', '-')} / {s.get('hand_adds_failed', '-')} | "
             f"{_mm(s.get('pinch_mm_median_picked'))} / {_mm(s.get('pinch_mm_median_not_picked'))} |"
         )
+    return lines
+
+
+def descent_profile_table(summaries: dict) -> list[str]:
+    """The ring's offset from the peg's axis at each height on the way down, per layout set and outcome."""
     heights = (*PROFILE_HEIGHTS_MM, 0.0)
-    lines += [
-        "",
+    lines = [
         "The ring's offset from the peg's axis on the way down, mm, median over the episodes lowered onto the peg:"
         " at the last held step at or above each height of its bottom over the peg's top, then at the entry:",
         "",
@@ -277,6 +281,12 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
     for name, s in summaries.items():
         for outcome, d in s["descent_profile"].items():
             lines.append(f"| {name} | {outcome} | " + " | ".join(_mm(d[f"{h:g}"]) for h in heights) + " |")
+    return lines
+
+
+def descent_split_table(summaries: dict) -> list[str]:
+    """What moved from the best aim to the entry, the hand or the ring in it; empty for files from before the
+    split was measured."""
     rows = []
     for name, s in summaries.items():
         for outcome, d in s["descent"].items():
@@ -284,17 +294,24 @@ def write_markdown(out: Path, title: str, summaries: dict) -> str:
                 continue
             hand, ring = (f"{_mm(d[f'descent_{p}_mm'])} / {_mm(d[f'descent_{p}_out_mm'])}" for p in ("hand", "in_hand"))
             rows.append(f"| {name} | {outcome} | {hand} | {ring} |")
-    if rows:
-        lines += [
-            "",
-            "From the best aim above the peg's top to the entry, medians (mm): what moved, the hand (the grip site"
-            " relative to the peg) or the ring in the hand (relative to the grip site), and how far outwards (along"
-            " the ring's offset at the entry):",
-            "",
-            "| layouts | outcome | hand moved / outwards | ring in the hand moved / outwards |",
-            "|---|---|---|---|",
-            *rows,
-        ]
+    if not rows:
+        return []
+    return [
+        "From the best aim above the peg's top to the entry, medians (mm): what moved, the hand (the grip site"
+        " relative to the peg) or the ring in the hand (relative to the grip site), and how far outwards (along"
+        " the ring's offset at the entry):",
+        "",
+        "| layouts | outcome | hand moved / outwards | ring in the hand moved / outwards |",
+        "|---|---|---|---|",
+        *rows,
+    ]
+
+
+def write_markdown(out: Path, title: str, summaries: dict) -> str:
+    lines = [title, "", f"Clearance between ring and peg: {CLEARANCE_MM:.1f} mm.", "", *outcome_table(summaries)]
+    lines += ["", *descent_profile_table(summaries)]
+    split = descent_split_table(summaries)
+    lines += ["", *split] if split else []
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     return "\n".join(lines)
 
