@@ -53,11 +53,9 @@ def _repose_cubes(model, data, move: Move) -> None:
 REPOSE = {"RingInsertion-v0": _repose_ring, "StackCubes-v0": _repose_cubes}
 
 
-def expert_demo(
-    seed: int, move: Move | None = None, task_name: str = "RingInsertion-v0"
-) -> dict[str, np.ndarray] | None:
-    """The expert's episode of `task_name` on layout `seed` (with offsets), the picked object and its goal moved by
-    `move` before the first step; None if it fails there."""
+def moved_env(task_name: str, move: Move | None) -> gym.Env:
+    """A state env of `task_name` (with offsets) whose every reset lays out its seed's layout, then moves the
+    picked object and its goal by `move`."""
     env = gym.make(f"lerobot_env_panda/{task_name}", obs_type="state", object_offsets=True)
     task = env.unwrapped.task_spec
     randomize = type(task).randomize.__get__(task)
@@ -68,6 +66,15 @@ def expert_demo(
 
     if move is not None:
         task.randomize = moved
+    return env
+
+
+def expert_demo(
+    seed: int, move: Move | None = None, task_name: str = "RingInsertion-v0"
+) -> dict[str, np.ndarray] | None:
+    """The expert's episode of `task_name` on layout `seed` (with offsets), the picked object and its goal moved by
+    `move` before the first step; None if it fails there."""
+    env = moved_env(task_name, move)
     try:
         frames, success = rollout(env.unwrapped, seed, 400)
     finally:

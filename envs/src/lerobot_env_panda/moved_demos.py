@@ -36,7 +36,7 @@ import argparse
 import json
 import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -267,19 +267,11 @@ def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> di
     layout_of(names)
     if any(name.startswith("fine_") for name in names):
         raise ValueError(f"{demos} has fine offsets: only demos without --fine-offsets can be moved")
-    warp, rng = Warp(names), np.random.default_rng(seed)
     moved, redrawn, misses = [], 0, []
-    for _ in tqdm(range(copies), desc="moved copies", unit="set"):
-        for index, episode in enumerate(episodes):
-            for _ in range(DRAWS):
-                copy, miss = warp(episode, draw_move(episode[OBS_ENV_STATE], names, rng))
-                if miss < IK_TOLERANCE:
-                    break
-                redrawn += 1
-            else:
-                raise ValueError(f"episode {index}: no layout of {DRAWS} drawn reachable within {IK_TOLERANCE} m")
-            moved.append(copy)
-            misses.append(miss)
+    for _, _, copy, miss, draws in moved_copies(episodes, names, copies, seed):
+        moved.append(copy)
+        misses.append(miss)
+        redrawn += draws - 1
     write_episodes(out, source, keys, [*episodes, *moved])
     return {
         "episodes": len(episodes) + len(moved),
@@ -287,6 +279,25 @@ def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> di
         "layouts_redrawn": redrawn,
         "ik_miss_mm_max": 1000 * max(misses),
     }
+
+
+def moved_copies(
+    episodes: list[dict[str, np.ndarray]], names: list[str], copies: int, seed: int = 0
+) -> Iterator[tuple[int, Move, dict[str, np.ndarray], float, int]]:
+    """Yield `copies` moved copies of each episode (all of the first copy, then all of the next, ...) as
+    (episode index, move, copy, its IK miss in m, layouts drawn for it); a layout whose moved poses the arm
+    cannot reach within `IK_TOLERANCE` is redrawn, so `seed` alone fixes every copy."""
+    warp, rng = Warp(names), np.random.default_rng(seed)
+    for _ in tqdm(range(copies), desc="moved copies", unit="set"):
+        for index, episode in enumerate(episodes):
+            draws, miss = 0, np.inf
+            while miss >= IK_TOLERANCE:
+                if draws == DRAWS:
+                    raise ValueError(f"episode {index}: no layout of {DRAWS} drawn reachable within {IK_TOLERANCE} m")
+                move = draw_move(episode[OBS_ENV_STATE], names, rng)
+                copy, miss = warp(episode, move)
+                draws += 1
+            yield index, move, copy, miss, draws
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

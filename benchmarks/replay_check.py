@@ -1,0 +1,134 @@
+"""Do the copies `lerobot-panda-move-demos` makes still do the task when the simulator plays them?
+
+A moved copy is made by kinematics alone: its joint targets are never simulated, and the arm's lag, the grasp
+and the contacts are the demo's. A policy trained on copies that fail in physics learns motions that fail.
+This remakes the copies the CLI writes from a demos dataset (`moved_demos.moved_copies`, the same `--copies`
+and `--seed`, so the same layouts) and plays, open loop, each on a fresh env:
+
+- the demo on its own layout (the control: the simulator is deterministic, so it should succeed);
+- the moved copy's joint targets on the moved layout;
+- the unmoved demo's joint targets on the moved layout (what the copy's move is for).
+
+Episode i of the dataset must be the expert's demo of layout seed i (as `lerobot-panda-record` writes
+them when no episode is discarded): its first `environment_state` is checked against that layout's. Each
+play holds its last target for up to `HOLD` more steps, as the recorded episode stops at its success step.
+
+    python benchmarks/replay_check.py --demos runs/cpu-ring-lift/data/ringinsertion_v0 --copies 4
+
+Results in `results/replay_check_<task>.{json,md,png}`.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from lerobot_env_panda.episodes import read_episodes
+from lerobot_env_panda.moved_demos import Move, layout_of, moved_copies
+from warp_check import moved_env
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+HERE = Path(__file__).parent
+HOLD = 50
+PLAYS = ("demo, own layout", "moved copy, moved layout", "unmoved demo, moved layout")
+
+
+def play(task: str, seed: int, move: Move | None, targets: np.ndarray, start: np.ndarray) -> bool:
+    """Whether the joint targets (frames, 8), played open loop on layout `seed` moved by `move`, do the task.
+    Raises ValueError if that layout's `environment_state` is not `start` (the episode's first)."""
+    env = moved_env(task, move)
+    try:
+        obs, _ = env.reset(seed=seed)
+        # the env adds the object offsets; demos without them list a prefix of its entries
+        if not np.allclose(obs["environment_state"][: len(start)], start, atol=1e-4):
+            raise ValueError(f"layout seed {seed} is not where the episode starts: record the demos on seeds 0..N-1")
+        for action in (*targets, *[targets[-1]] * HOLD):
+            _, _, success, truncated, _ = env.step(action)
+            if success or truncated:
+                return bool(success)
+        return False
+    finally:
+        env.close()
+
+
+def check(demos: Path, copies: int, seed: int = 0) -> dict:
+    source, _, episodes = read_episodes(demos)
+    names = list(source.meta.features[OBS_ENV_STATE]["names"])
+    task = layout_of(names).task
+    own = [play(task, i, None, e[ACTION], e[OBS_ENV_STATE][0]) for i, e in enumerate(episodes)]
+    played = []
+    for index, move, copy, _, _ in moved_copies(episodes, names, copies, seed):
+        start = copy[OBS_ENV_STATE][0]
+        played.append(
+            {
+                "seed": index,
+                "pick_move_mm": 1000 * float(np.linalg.norm(move.pick)),
+                "goal_move_mm": 1000 * float(np.linalg.norm(move.goal)),
+                "yaw_deg": float(np.rad2deg(move.yaw)),
+                PLAYS[1]: play(task, index, move, copy[ACTION], start),
+                PLAYS[2]: play(task, index, move, episodes[index][ACTION], start),
+            }
+        )
+    return {
+        "task": task,
+        "demos": len(episodes),
+        "copies": copies,
+        "seed": seed,
+        "hold_steps": HOLD,
+        PLAYS[0]: own,
+        "moved": played,
+    }
+
+
+def summary(result: dict) -> dict:
+    return {
+        PLAYS[0]: float(np.mean(result[PLAYS[0]])),
+        **{name: float(np.mean([e[name] for e in result["moved"]])) for name in PLAYS[1:]},
+    }
+
+
+def write(result: dict, demos: Path) -> None:
+    task, rates = result["task"], summary(result)
+    out = HERE / "results" / f"replay_check_{task}"
+    out.with_suffix(".json").write_text(json.dumps({**result, "summary": rates}, indent=1))
+    lines = [
+        f"# {task}: demos and their moved copies played open loop in the simulator",
+        "",
+        f"`python benchmarks/replay_check.py --demos {demos} --copies {result['copies']} --seed {result['seed']}`:"
+        f" {result['demos']} demos, {len(result['moved'])} moved copies (the layouts `lerobot-panda-move-demos`"
+        f" draws with these arguments); each play holds its last joint target for up to {result['hold_steps']}"
+        " more steps.",
+        "",
+        "| played | on | success |",
+        "|---|---|---|",
+        *(f"| {name.split(', ')[0]} | {name.split(', ')[1]} | {100 * rate:.0f}% |" for name, rate in rates.items()),
+    ]
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    moved = np.array([e["pick_move_mm"] for e in result["moved"]])
+    ok = np.array([e[PLAYS[1]] for e in result["moved"]])
+    bins = np.linspace(0, moved.max() + 1e-9, 11)
+    ax.hist([moved[ok], moved[~ok]], bins=bins, stacked=True, label=["copy succeeds", "copy fails"])
+    ax.set(xlabel="picked object moved by, mm", ylabel="moved copies", title=f"{task}: copies played in the simulator")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out.with_suffix(".png"), dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--demos", type=Path, required=True, help="root of a StackCubes or RingInsertion state dataset")
+    parser.add_argument("--copies", type=int, default=4, help="moved copies of each demo, as the CLI's")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the drawn layouts, as the CLI's")
+    args = parser.parse_args()
+    result = check(args.demos, args.copies, args.seed)
+    write(result, args.demos)
+    print(json.dumps(summary(result), indent=1))
+
+
+if __name__ == "__main__":
+    main()
