@@ -9,9 +9,9 @@ and `--seed`, so the same layouts) and plays, open loop, each on a fresh env:
 - the moved copy's joint targets on the moved layout;
 - the unmoved demo's joint targets on the moved layout (what the copy's move is for).
 
-Episode i of the dataset must be the expert's demo of layout seed i (as `lerobot-panda-record` writes
-them when no episode is discarded): its first `environment_state` is checked against that layout's. Each
+The demos must be `lerobot-panda-record`'s, whose layout seeds `moved_layouts.layout_seeds` finds. Each
 play holds its last target for up to `HOLD` more steps, as the recorded episode stops at its success step.
+`lerobot-panda-move-demos --verify` makes the same check of each copy and redraws the layouts that fail.
 
     python benchmarks/replay_check.py --demos runs/cpu-ring-lift/data/ringinsertion_v0 --copies 4
 
@@ -26,51 +26,34 @@ import matplotlib
 import numpy as np
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
 from lerobot_env_panda.episodes import read_episodes
-from lerobot_env_panda.moved_demos import Move, layout_of, moved_copies
-from warp_check import moved_env
+from lerobot_env_panda.moved_demos import layout_of, moved_copies
+from lerobot_env_panda.moved_layouts import HOLD, layout_seeds, plays_out
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).parent
-HOLD = 50
 PLAYS = ("demo, own layout", "moved copy, moved layout", "unmoved demo, moved layout")
-
-
-def play(task: str, seed: int, move: Move | None, targets: np.ndarray, start: np.ndarray) -> bool:
-    """Whether the joint targets (frames, 8), played open loop on layout `seed` moved by `move`, do the task.
-    Raises ValueError if that layout's `environment_state` is not `start` (the episode's first)."""
-    env = moved_env(task, move)
-    try:
-        obs, _ = env.reset(seed=seed)
-        # the env adds the object offsets; demos without them list a prefix of its entries
-        if not np.allclose(obs["environment_state"][: len(start)], start, atol=1e-4):
-            raise ValueError(f"layout seed {seed} is not where the episode starts: record the demos on seeds 0..N-1")
-        for action in (*targets, *[targets[-1]] * HOLD):
-            _, _, success, truncated, _ = env.step(action)
-            if success or truncated:
-                return bool(success)
-        return False
-    finally:
-        env.close()
 
 
 def check(demos: Path, copies: int, seed: int = 0) -> dict:
     source, _, episodes = read_episodes(demos)
     names = list(source.meta.features[OBS_ENV_STATE]["names"])
     task = layout_of(names).task
-    own = [play(task, i, None, e[ACTION], e[OBS_ENV_STATE][0]) for i, e in enumerate(episodes)]
+    seeds = layout_seeds(demos, task, [e[OBS_ENV_STATE][0] for e in episodes])
+    own = [plays_out(task, s, None, e[ACTION], e[OBS_ENV_STATE][0]) for s, e in zip(seeds, episodes, strict=True)]
     played = []
     for index, move, copy, _, _ in moved_copies(episodes, names, copies, seed):
         start = copy[OBS_ENV_STATE][0]
         played.append(
             {
-                "seed": index,
+                "demo": index,
+                "layout_seed": seeds[index],
                 "pick_move_mm": 1000 * float(np.linalg.norm(move.pick)),
                 "goal_move_mm": 1000 * float(np.linalg.norm(move.goal)),
                 "yaw_deg": float(np.rad2deg(move.yaw)),
-                PLAYS[1]: play(task, index, move, copy[ACTION], start),
-                PLAYS[2]: play(task, index, move, episodes[index][ACTION], start),
+                PLAYS[1]: plays_out(task, seeds[index], move, copy[ACTION], start),
+                PLAYS[2]: plays_out(task, seeds[index], move, episodes[index][ACTION], start),
             }
         )
     return {

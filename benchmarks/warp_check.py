@@ -14,14 +14,13 @@ import argparse
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import matplotlib
 import numpy as np
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_env_panda.moved_demos import LAYOUTS, Move, Warp, draw_move
+from lerobot_env_panda.moved_layouts import moved_env
 from lerobot_env_panda.record import rollout
 from lerobot_env_panda.tasks import TASKS
-from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat
 from tqdm import tqdm
 
 matplotlib.use("Agg")
@@ -29,44 +28,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).parent
 KEYS = {ACTION: "joint targets", OBS_STATE: "recorded joints"}
-
-
-def _turn(data, adr: int, yaw: float) -> None:
-    """Turn the free body whose qpos starts at `adr` by `yaw` about the vertical."""
-    data.qpos[adr + 3 : adr + 7] = yaw_quat(quat_yaw(data.qpos[adr + 3 : adr + 7]) + yaw)
-
-
-def _repose_ring(model, data, move: Move) -> None:
-    adr = model.joint("ring_red").qposadr[0]
-    data.qpos[adr : adr + 2] += move.pick
-    _turn(data, adr, move.yaw)
-    model.body_pos[model.body("stand_red").id][:2] += move.goal  # the stand is fixed: a body of the model
-
-
-def _repose_cubes(model, data, move: Move) -> None:
-    for joint, xy, yaw in (("cube_pick", move.pick, move.yaw), ("cube_base", move.goal, move.goal_yaw)):
-        adr = model.joint(joint).qposadr[0]
-        data.qpos[adr : adr + 2] += xy
-        _turn(data, adr, yaw)
-
-
-REPOSE = {"RingInsertion-v0": _repose_ring, "StackCubes-v0": _repose_cubes}
-
-
-def moved_env(task_name: str, move: Move | None) -> gym.Env:
-    """A state env of `task_name` (with offsets) whose every reset lays out its seed's layout, then moves the
-    picked object and its goal by `move`."""
-    env = gym.make(f"lerobot_env_panda/{task_name}", obs_type="state", object_offsets=True)
-    task = env.unwrapped.task_spec
-    randomize = type(task).randomize.__get__(task)
-
-    def moved(model, data, rng):
-        randomize(model, data, rng)
-        REPOSE[task_name](model, data, move)
-
-    if move is not None:
-        task.randomize = moved
-    return env
 
 
 def expert_demo(

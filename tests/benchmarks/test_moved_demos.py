@@ -98,6 +98,25 @@ def test_write_moved_copies_keeps_the_demos_and_adds_moved_ones(ring_expert_fram
     assert not (tmp_path / "none").exists() and not (tmp_path / "none.partial").exists()
 
 
+def test_a_layout_the_check_refuses_is_redrawn_and_none_accepted_is_an_error(ring_expert_frames):
+    from lerobot_env_panda.moved_demos import DRAWS, moved_copies
+
+    episodes = [as_episode(ring_expert_frames)]
+    plain = list(moved_copies(episodes, names(), copies=2, seed=5))
+    calls = []
+
+    def every_other(index, move, copy):
+        calls.append(index)
+        return len(calls) % 2 == 0
+
+    (_, move, copy, _, draws), _ = moved_copies(episodes, names(), copies=2, seed=5, accept=every_other)
+    assert draws == 2  # the first layout refused, the second drawn is the one kept
+    np.testing.assert_array_equal(move.pick, plain[1][1].pick)
+    np.testing.assert_array_equal(copy[ACTION], plain[1][2][ACTION])
+    with pytest.raises(ValueError, match=f"none of {DRAWS} layouts .* plays out in the simulator"):
+        next(moved_copies(episodes, names(), copies=1, accept=lambda *_: False))
+
+
 STACK_SEED = 2  # a StackCubes layout the expert completes
 
 

@@ -93,3 +93,19 @@ def test_push_to_hub_without_a_user_name_repo_id_is_refused_before_any_copy(stac
     result = run_cli(args + (["--repo-id", repo_id] if repo_id else []), check=False)
     assert result.returncode == 2 and "`--push-to-hub` needs `--repo-id` 'user/name'" in result.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()
+
+
+def test_verify_reports_the_copies_that_failed_in_the_simulator_and_finds_the_layout_seeds(stack_demos, tmp_path):
+    out = tmp_path / "verified"
+    result = run_cli([MOVE, "--demos", str(stack_demos), "--out", str(out), "--copies", "1", "--verify"])
+    report = json.loads(result.stdout[result.stdout.index("{") :])
+    assert report["episodes"] == 4 and set(report["failed_in_simulator"]) == {"layouts", "of_demos"}
+    assert report["layouts_redrawn"] >= report["failed_in_simulator"]["layouts"]
+    from lerobot_env_panda.moved_layouts import layout_seeds
+
+    moved = columns(out)
+    starts = [moved["observation.environment_state"][moved["episode_index"] == i][0] for i in range(2)]
+    seeds = layout_seeds(stack_demos, "StackCubes-v0", starts)
+    assert seeds == [20, 21]  # the recorder's `--seed 20`, one layout per episode
+    with pytest.raises(ValueError, match="starts on none of the layouts its recorder drew"):
+        layout_seeds(stack_demos, "StackCubes-v0", starts[::-1])

@@ -1,6 +1,6 @@
 """``lerobot-panda-move-demos``: a state dataset of demos plus copies of each moved to new layouts.
 
-    lerobot-panda-move-demos --demos <root of 30 demos> --out <new root> [--copies 4] [--seed 0]
+    lerobot-panda-move-demos --demos <root of 30 demos> --out <new root> [--copies 4] [--seed 0] [--verify]
         [--push-to-hub --repo-id <user/name>]
 
 Policies trained on 30 demos pick and place well where the 30 layouts are dense and miss where they leave
@@ -48,6 +48,7 @@ from tqdm import tqdm
 
 from lerobot_env_panda.episodes import read_episodes, write_episodes
 from lerobot_env_panda.kinematics import ArmIK
+from lerobot_env_panda.moved_layouts import layout_seeds, plays_out
 from lerobot_env_panda.panda_env import HOME_QPOS
 from lerobot_env_panda.tasks import stack_cubes
 from lerobot_env_panda.tasks.ring_insertion import (
@@ -251,10 +252,11 @@ class Warp:
         }, max(miss_s, miss_a)
 
 
-def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> dict:
+def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0, verify: bool = False) -> dict:
     """Write the demos and `copies` moved copies of each (all of the first copy, then all of the next, ...) to
     `out`, through a `.partial` directory renamed into place when complete. A layout whose moved poses the arm
-    cannot reach within `IK_TOLERANCE` is redrawn."""
+    cannot reach within `IK_TOLERANCE` is redrawn, and if `verify`, one where the copy's joint targets, played
+    open loop in the simulator, do not do the task."""
     if copies < 1:
         raise ValueError(f"--copies must be at least 1, not {copies}")
     source, keys, episodes = read_episodes(demos)
@@ -267,37 +269,59 @@ def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0) -> di
     layout_of(names)
     if any(name.startswith("fine_") for name in names):
         raise ValueError(f"{demos} has fine offsets: only demos without --fine-offsets can be moved")
+    failed = []
+    accept = None
+    if verify:
+        task = layout_of(names).task
+        seeds = layout_seeds(demos, task, [e[OBS_ENV_STATE][0] for e in episodes])
+
+        def accept(index: int, move: Move, copy: dict[str, np.ndarray]) -> bool:
+            ok = plays_out(task, seeds[index], move, copy[ACTION], copy[OBS_ENV_STATE][0])
+            failed.extend([] if ok else [index])
+            return ok
+
     moved, redrawn, misses = [], 0, []
-    for _, _, copy, miss, draws in moved_copies(episodes, names, copies, seed):
+    for _, _, copy, miss, draws in moved_copies(episodes, names, copies, seed, accept):
         moved.append(copy)
         misses.append(miss)
         redrawn += draws - 1
     write_episodes(out, source, keys, [*episodes, *moved])
-    return {
+    report = {
         "episodes": len(episodes) + len(moved),
         "frames": sum(len(e[OBS_ENV_STATE]) for e in episodes) * (copies + 1),
         "layouts_redrawn": redrawn,
         "ik_miss_mm_max": 1000 * max(misses),
     }
+    if verify:
+        report["failed_in_simulator"] = {"layouts": len(failed), "of_demos": sorted(set(failed))}
+    return report
 
 
 def moved_copies(
-    episodes: list[dict[str, np.ndarray]], names: list[str], copies: int, seed: int = 0
+    episodes: list[dict[str, np.ndarray]],
+    names: list[str],
+    copies: int,
+    seed: int = 0,
+    accept: Callable[[int, Move, dict[str, np.ndarray]], bool] | None = None,
 ) -> Iterator[tuple[int, Move, dict[str, np.ndarray], float, int]]:
     """Yield `copies` moved copies of each episode (all of the first copy, then all of the next, ...) as
-    (episode index, move, copy, its IK miss in m, layouts drawn for it); a layout whose moved poses the arm
-    cannot reach within `IK_TOLERANCE` is redrawn, so `seed` alone fixes every copy."""
+    (episode index, move, copy, its IK miss in m, layouts drawn for it). A layout whose moved poses the arm
+    cannot reach within `IK_TOLERANCE`, or whose copy `accept(index, move, copy)` refuses, is redrawn, so
+    `seed` (and `accept`) alone fix every copy."""
     warp, rng = Warp(names), np.random.default_rng(seed)
     for _ in tqdm(range(copies), desc="moved copies", unit="set"):
         for index, episode in enumerate(episodes):
-            draws, miss = 0, np.inf
-            while miss >= IK_TOLERANCE:
-                if draws == DRAWS:
-                    raise ValueError(f"episode {index}: no layout of {DRAWS} drawn reachable within {IK_TOLERANCE} m")
+            for draws in range(1, DRAWS + 1):
                 move = draw_move(episode[OBS_ENV_STATE], names, rng)
                 copy, miss = warp(episode, move)
-                draws += 1
-            yield index, move, copy, miss, draws
+                if miss < IK_TOLERANCE and (accept is None or accept(index, move, copy)):
+                    yield index, move, copy, miss, draws
+                    break
+            else:
+                raise ValueError(
+                    f"episode {index}: none of {DRAWS} layouts drawn is reachable within {IK_TOLERANCE} m"
+                    + (" and plays out in the simulator" if accept else "")
+                )
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -306,6 +330,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, required=True, help="root to write: the demos, then the copies")
     parser.add_argument("--copies", type=int, default=4, help="moved copies of each demo, beside the demo itself")
     parser.add_argument("--seed", type=int, default=0, help="seed of the drawn layouts")
+    parser.add_argument(
+        "--verify",
+        action="store_true",
+        help="play each copy's joint targets in the simulator on its layout; redraw the layouts where it fails",
+    )
     parser.add_argument("--push-to-hub", action="store_true", help="push the written dataset to the Hub")
     parser.add_argument("--repo-id", help="the Hub dataset to push to, 'user/name' (needed by `--push-to-hub`)")
     args = parser.parse_args(argv)
@@ -320,7 +349,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     try:
-        report = write_moved_copies(args.demos, args.out, args.copies, args.seed)
+        report = write_moved_copies(args.demos, args.out, args.copies, args.seed, args.verify)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)

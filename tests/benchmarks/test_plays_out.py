@@ -1,4 +1,4 @@
-"""replay_check: episodes played open loop in the simulator, on their own layout and on a moved one."""
+"""moved_layouts.plays_out (replay_check, `--verify`): joint targets played open loop on their layout or a moved one."""
 
 import numpy as np
 import pytest
@@ -16,21 +16,21 @@ def demo(ring_expert_frames) -> dict[str, np.ndarray]:
 
 
 def test_a_demo_played_on_its_own_layout_inserts_and_on_another_seed_is_refused(demo):
-    from replay_check import play
+    from lerobot_env_panda.moved_layouts import plays_out
 
     start = demo[OBS_ENV_STATE][0]
-    assert play(TASK, RING_SEED, None, demo[ACTION], start)
+    assert plays_out(TASK, RING_SEED, None, demo[ACTION], start)
     with pytest.raises(ValueError, match=f"layout seed {RING_SEED + 1} is not where the episode starts"):
-        play(TASK, RING_SEED + 1, None, demo[ACTION], start)
+        plays_out(TASK, RING_SEED + 1, None, demo[ACTION], start)
 
 
 def test_the_moved_copy_inserts_where_the_unmoved_demo_misses_the_moved_stand(demo):
     from lerobot_env_panda.moved_demos import Move, Warp
+    from lerobot_env_panda.moved_layouts import plays_out
     from lerobot_env_panda.tasks.ring_insertion import RingInsertion
-    from replay_check import play
 
     move = Move(pick=np.array([0.01, -0.008]), yaw=float(np.deg2rad(6)), goal=np.array([-0.012, 0.01]))
     copy, _ = Warp(list(RingInsertion.state_names(object_offsets=True)))(demo, move)
     start = copy[OBS_ENV_STATE][0]  # the moved layout's, which the copy starts on
-    assert play(TASK, RING_SEED, move, copy[ACTION], start)
-    assert not play(TASK, RING_SEED, move, demo[ACTION], start)
+    assert plays_out(TASK, RING_SEED, move, copy[ACTION], start)
+    assert not plays_out(TASK, RING_SEED, move, demo[ACTION], start)
