@@ -19,6 +19,7 @@ Results in `results/replay_check_<task>.{json,md,png}`.
 """
 
 import argparse
+import collections
 import json
 from pathlib import Path
 
@@ -90,13 +91,17 @@ def write(result: dict, demos: Path) -> None:
         "|---|---|---|",
         *(f"| {name.split(', ')[0]} | {name.split(', ')[1]} | {100 * rate:.0f}% |" for name, rate in rates.items()),
     ]
+    failed = collections.Counter(e["demo"] for e in result["moved"] if not e[PLAYS[1]])
+    listed = ", ".join(f"demo {d} ({n} of {result['copies']})" for d, n in sorted(failed.items()))
+    lines += ["", f"Moved copies that fail: {listed or 'none'}."]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    moved = np.array([e["pick_move_mm"] for e in result["moved"]])
-    ok = np.array([e[PLAYS[1]] for e in result["moved"]])
-    bins = np.linspace(0, moved.max() + 1e-9, 11)
-    ax.hist([moved[ok], moved[~ok]], bins=bins, stacked=True, label=["copy succeeds", "copy fails"])
-    ax.set(xlabel="picked object moved by, mm", ylabel="moved copies", title=f"{task}: copies played in the simulator")
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    demos = np.arange(result["demos"])
+    for name, colour, offset in ((PLAYS[1], "tab:blue", -0.2), (PLAYS[2], "tab:grey", 0.2)):
+        wins = np.bincount([e["demo"] for e in result["moved"] if e[name]], minlength=result["demos"])
+        ax.bar(demos + offset, wins, width=0.4, color=colour, label=name)
+    ax.set(xlabel="demo (episode index)", ylabel=f"of its {result['copies']} moved layouts done", xticks=demos[::2])
+    ax.set_title(f"{task}: joint targets played open loop in the simulator", fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out.with_suffix(".png"), dpi=120)
