@@ -53,6 +53,9 @@ class Profile:
     # (RingInsertion's red ring and stand, StackCubes' cubes; lerobot-panda-move-demos): the expert's motion
     # carried to layouts the 30 demos leave out, by FK and IK
     warp_copies: int = 0
+    # the moved copies verified in the simulator (`lerobot-panda-move-demos --verify`): a layout whose copy's
+    # joint targets, played open loop there, do not do the task is redrawn
+    verify_copies: bool = False
     # (profile, "pinch" | "lift"): that profile's training data (demos by another expert: `grasp_misses`) joins
     # this one's from the pinch or the lift on (pinch_segments.py): the placement from pinches this profile's
     # demos do not show, without their approach
@@ -95,6 +98,8 @@ class Profile:
                 f"profile {self.name!r}: `warp_copies` moves RingInsertion (listed by colour) or StackCubes state "
                 "demos, without fine offsets, recoveries or other copies"
             )
+        if self.verify_copies and not self.warp_copies:
+            raise ValueError(f"profile {self.name!r}: `verify_copies` verifies moved copies: set `warp_copies`")
         if self.retry_segments and (self.tasks != ("RingInsertion-v0",) or self.obs_type != "state"):
             raise ValueError(f"profile {self.name!r}: `retry_segments` joins RingInsertion state data")
         if self.retry_unstick_mm and not self.retry_segments:
@@ -546,6 +551,12 @@ PROFILES = {
     # Seed 3: QIL 62%, ACT 48%, so over three seeds QIL 60 +- 5, ACT 61 +- 13 (27 / 28 episodes, p 1): level;
     # its checkpoints QIL 38, 68, 62%, ACT 60, 30, 48%: no best length repeats across the seeds.
     "cpu-ring-lift": replace(_RING_4K_LIFT, name="cpu-ring-lift", steps=12000, train_seeds=(1, 2, 3)),
+    # `cpu-ring-lift` with its moved copies verified in the simulator (`verify_copies`): 7 of its 120 copies,
+    # played open loop, miss the peg (all 4 of demo 17's; replay_check.py), so the policies learn a few misses;
+    # redrawn, they learn none. Does that lift the insertion from 60%?
+    "cpu-ring-lift-verified": replace(
+        _RING_4K_LIFT, name="cpu-ring-lift-verified", steps=12000, train_seeds=(1, 2, 3), verify_copies=True
+    ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured

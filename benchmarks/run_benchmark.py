@@ -97,8 +97,9 @@ def training_data(profile: Profile, task: str) -> Path:
     if profile.warp_copies:
         from lerobot_env_panda.moved_demos import write_moved_copies
 
-        make = partial(write_moved_copies, copies=profile.warp_copies)
-        return made_beside(record_demos(profile, task), f"_warp{profile.warp_copies}", make)
+        make = partial(write_moved_copies, copies=profile.warp_copies, verify=profile.verify_copies)
+        suffix = f"_warp{profile.warp_copies}{'v' if profile.verify_copies else ''}"
+        return made_beside(record_demos(profile, task), suffix, make)
     if profile.recovery_from is None:
         return record_demos(profile, task)
     source, step = PROFILES[profile.recovery_from[0]], profile.recovery_from[1]

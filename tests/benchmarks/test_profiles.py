@@ -166,7 +166,7 @@ def test_a_copies_profile_trains_on_copies_made_once_beside_its_demos(
     written = []
     monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
     monkeypatch.setattr(
-        importlib.import_module(module), writer, lambda *args, **kwargs: written.append((*args, *kwargs.values()))
+        importlib.import_module(module), writer, lambda *args, **kwargs: written.append((*args, kwargs["copies"]))
     )
     profile = PROFILES[profile_name]
     assert run_benchmark.training_data(profile, "RingInsertion-v0") == tmp_path / f"ring{suffix}"
@@ -177,6 +177,23 @@ def test_a_copies_profile_trains_on_copies_made_once_beside_its_demos(
     assert len(written) == 1  # made once
     with pytest.raises(ValueError, match=f"`{field}` (copies|moves)"):
         replace(profile, **{clash: 4})
+
+
+def test_verified_copies_are_written_beside_the_unverified_ones_and_need_warp_copies(monkeypatch, tmp_path):
+    from dataclasses import replace
+
+    import run_benchmark
+    from lerobot_env_panda import moved_demos
+    from profiles import PROFILES
+
+    written = []
+    monkeypatch.setattr(run_benchmark, "record_demos", lambda profile, task: tmp_path / "ring")
+    monkeypatch.setattr(moved_demos, "write_moved_copies", lambda *args, **kwargs: written.append(kwargs))
+    profile = replace(PROFILES["cpu-4k-ring-warp"], verify_copies=True)
+    assert run_benchmark.training_data(profile, "RingInsertion-v0") == tmp_path / "ring_warp4v"
+    assert written == [{"copies": 4, "verify": True}]
+    with pytest.raises(ValueError, match="`verify_copies` verifies moved copies: set `warp_copies`"):
+        replace(PROFILES["cpu-4k-ring-relative"], verify_copies=True)
 
 
 def test_warp_copies_are_refused_for_another_task_or_fine_offsets():

@@ -23,6 +23,9 @@ entries move by their own progress the same way, the goal's by its move; the obj
 (`--object-offsets`) are recomputed from the moved poses. The arm's lag behind its targets is kept as
 recorded rather than simulated, so a copy approximates the demo the expert would record on that layout: the
 joint targets put the hand within about 1 mm of the expert's own there (the benchmarks' `warp_check.py`).
+`--verify` plays each copy's joint targets open loop in the simulator on its layout (`moved_layouts`) and
+redraws the layouts where they do not do the task: without it, 6% of RingInsertion's copies and none of
+StackCubes' fail there (the benchmarks' `replay_check.py`).
 
 Only StackCubes and RingInsertion state demos (`--obs-type state`, RingInsertion's listed by colour, without
 `--fine-offsets`) can be moved; BoxLid has no picked object to move. The output is written through a
