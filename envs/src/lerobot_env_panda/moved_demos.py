@@ -269,18 +269,17 @@ def write_moved_copies(demos: Path, out: Path, copies: int, seed: int = 0, verif
             f"{OBS_ENV_STATE} and no cameras) can be moved"
         )
     names = list(source.meta.features[OBS_ENV_STATE]["names"])
-    layout_of(names)
+    task = layout_of(names).task
     if any(name.startswith("fine_") for name in names):
         raise ValueError(f"{demos} has fine offsets: only demos without --fine-offsets can be moved")
-    failed = []
-    accept = None
+    failed, accept = [], None
     if verify:
-        task = layout_of(names).task
         seeds = layout_seeds(demos, task, [e[OBS_ENV_STATE][0] for e in episodes])
 
         def accept(index: int, move: Move, copy: dict[str, np.ndarray]) -> bool:
             ok = plays_out(task, seeds[index], move, copy[ACTION], copy[OBS_ENV_STATE][0])
-            failed.extend([] if ok else [index])
+            if not ok:
+                failed.append(index)
             return ok
 
     moved, redrawn, misses = [], 0, []
