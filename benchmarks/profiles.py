@@ -678,7 +678,7 @@ PROFILES = {
     # without the offsets (`cpu-demo-relative-warp`, `cpu-demo-warp`); do they lift the table's own setting
     # (seed 1: QIL 82 / 82%, ACT 64%) to 95%? Measured (seed 1): QIL 100 / 100%, ACT 100% (9 / 0 and 18 / 0
     # episodes); ACT's step time is not comparable (a `make test` ran beside it). Seeds 2 and 3 make it three
-    # seeds, as the `cpu` table's StackCubes row.
+    # seeds, as the `cpu` table's StackCubes row. Seed 2: QIL 100 / 100% (84), ACT 100% (84); 8 / 0 each.
     "cpu-stack-warp": replace(
         _CPU, name="cpu-stack-warp", tasks=("StackCubes-v0",), warp_copies=4, train_seeds=(1, 2, 3)
     ),
