@@ -102,7 +102,8 @@ def write(result: dict, demos: Path) -> None:
         ax.bar(demos + offset, wins, width=0.4, color=colour, label=name)
     ax.set(xlabel="demo (episode index)", ylabel=f"of its {result['copies']} moved layouts done", xticks=demos[::2])
     ax.set_title(f"{task}: joint targets played open loop in the simulator", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.set_ylim(0, result["copies"] + 1.5)  # room for the legend above the bars
+    ax.legend(fontsize=8, ncol=2, loc="upper center")
     fig.tight_layout()
     fig.savefig(out.with_suffix(".png"), dpi=120)
 
