@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
-from tests.benchmarks.conftest import RING_SEED
+from tests.benchmarks.conftest import RING_SEED, write_ring_demos
 
 TASK = "RingInsertion-v0"
 
@@ -34,3 +34,12 @@ def test_the_moved_copy_inserts_where_the_unmoved_demo_misses_the_moved_stand(de
     start = copy[OBS_ENV_STATE][0]  # the moved layout's, which the copy starts on
     assert plays_out(TASK, RING_SEED, move, copy[ACTION], start)
     assert not plays_out(TASK, RING_SEED, move, demo[ACTION], start)
+
+
+def test_demos_not_written_by_the_recorder_are_refused_by_name(ring_expert_frames, tmp_path):
+    from lerobot_env_panda.moved_demos import write_moved_copies
+
+    demos = write_ring_demos(tmp_path / "demos", [ring_expert_frames])  # no meta/panda_recorder.json
+    with pytest.raises(ValueError, match="no meta/panda_recorder.json: only lerobot-panda-record's demos"):
+        write_moved_copies(demos, tmp_path / "out", copies=1, verify=True)
+    assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()
