@@ -8,7 +8,6 @@ objects re-posed before the first step, so the demos must be the recorder's (`la
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,6 +15,7 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 import numpy as np
 
+from lerobot_env_panda.record_commit import STATE_FILE, read_state
 from lerobot_env_panda.tasks.base import quat_yaw, yaw_quat
 
 if TYPE_CHECKING:
@@ -88,12 +88,11 @@ def plays_out(task_name: str, seed: int, move: Move | None, targets: np.ndarray,
 
 def layout_seeds(demos: Path, task_name: str, starts: Sequence[np.ndarray]) -> list[int]:
     """The layout seed of each episode of the recorder's dataset at `demos`, whose first environment_states
-    are `starts`: the seeds it drew in order (`meta/panda_recorder.json`), those of discarded attempts skipped
+    are `starts`: the seeds it drew in order (its `record_commit.STATE_FILE`), those of discarded attempts skipped
     where the layout is not the next episode's."""
-    state_file = Path(demos) / "meta" / "panda_recorder.json"
-    if not state_file.is_file():
-        raise ValueError(f"{demos} has no meta/panda_recorder.json: only lerobot-panda-record's demos can be verified")
-    state = json.loads(state_file.read_text())
+    state = read_state(Path(demos))
+    if not state:
+        raise ValueError(f"{demos} has no {STATE_FILE}: only lerobot-panda-record's demos can be verified")
     if state.get("seed_list"):
         drawn = state["seed_list"]
     else:
