@@ -98,7 +98,7 @@ def layout_seeds(demos: Path, task_name: str, starts: Sequence[np.ndarray]) -> l
     else:
         drawn = range(state["next_seed"] - len(starts) - state["discarded"], state["next_seed"])
     seeds, candidates = [], iter(drawn)
-    env = gym.make(f"lerobot_env_panda/{task_name}", obs_type="state", object_offsets=True)
+    env = moved_env(task_name, None)
     try:
         for index, start in enumerate(starts):
             seed = next((s for s in candidates if starts_on(env.reset(seed=s)[0], start)), None)
