@@ -85,3 +85,14 @@ def test_copies_keep_the_demos_labels_and_redraw_only_the_distractors(tmp_path, 
     assert not np.array_equal(env_state[episode == 1], env_state[episode == 2])
     with pytest.raises(SystemExit, match="must be at least"):
         write_copies(tmp_path / "demos", tmp_path / "none", copies=0)
+
+
+def test_copies_refuse_demos_that_do_not_list_ringinsertions_objects_by_colour():
+    from distractor_copies import check_layout
+    from lerobot_env_panda.tasks.ring_insertion import RingInsertion
+    from lerobot_env_panda.tasks.stack_cubes import StackCubes
+
+    check_layout([*RingInsertion.env_state_names, *RingInsertion.offset_names])  # by colour, with the offsets
+    for names in (RingInsertion.sorted_env_state_names, StackCubes.env_state_names):
+        with pytest.raises(SystemExit, match="not RingInsertion's by-colour layout"):
+            check_layout(list(names))
