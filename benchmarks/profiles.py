@@ -553,10 +553,10 @@ PROFILES = {
     "cpu-ring-lift": replace(_RING_4K_LIFT, name="cpu-ring-lift", steps=12000, train_seeds=(1, 2, 3)),
     # `cpu-ring-lift` with its moved copies verified in the simulator (`verify_copies`): 7 of its 120 copies,
     # played open loop, miss the peg (all 4 of demo 17's; replay_check.py), so the policies learn a few misses;
-    # redrawn, they learn none. Does that lift the insertion from 60%? Measured (seed 1): no, it drops; inserted
-    # QIL 44 / 46% (64 / 66 on the unverified copies; 5 / 15 episodes, p 0.041), ACT 54% (74; 2 / 12, p 0.013),
-    # ring picked 98, 100%. The check redrew 24 layouts, which changes every draw after them too. QIL seed 2: 52 /
-    # 54% (54 / 56; 9 / 10, p 1), so over seeds 1, 2 QIL 48 +- 6 against 59 +- 7: no lift.
+    # redrawn, they learn none. Does that lift the insertion from 60%? Measured (seed 1): inserted QIL 44 / 46%
+    # (64 / 66 on the unverified copies; 5 / 15 episodes, p 0.041), ACT 54% (74; 2 / 12, p 0.013), ring picked
+    # 98, 100%; QIL seed 2: 52 / 54% (54 / 56; 9 / 10, p 1). Over seeds 1, 2 QIL 48 +- 6 against 59 +- 7: no
+    # lift. The check redrew 24 layouts, which changes every draw after them too.
     "cpu-ring-lift-verified": replace(
         _RING_4K_LIFT, name="cpu-ring-lift-verified", steps=12000, train_seeds=(1, 2, 3), verify_copies=True
     ),
