@@ -62,6 +62,9 @@ def _rate(runs: list[list], key) -> tuple[float, float]:
     return mean, 100 * math.sqrt(mean / 100 * (1 - mean / 100) / n)
 
 
+_NOT_AVERAGED = ("n_chunks", "latency_paired")
+
+
 def aggregate(results: list[dict]) -> list[dict]:
     rows = {}
     for r in results:
@@ -81,6 +84,7 @@ def aggregate(results: list[dict]) -> list[dict]:
                 "train_step_ms": r["train"]["train_step_ms_median"],
                 "peak_rss_mb": r["train"]["peak_rss_mb"],
                 **r["latency"][mode],
+                "latency_paired": r.get("latency_paired", False),
             }
             for r, _ in items
         }
@@ -97,7 +101,7 @@ def aggregate(results: list[dict]) -> list[dict]:
                 "subtask_pct": subtasks,
                 "params": train[0]["params"],
                 "checkpoint_mb": train[0]["checkpoint_mb"],
-                **{k: statistics.mean(c[k] for c in costs) for k in costs[0] if k != "n_chunks"},
+                **{k: statistics.mean(c[k] for c in costs) for k in costs[0] if k not in _NOT_AVERAGED},
                 "codebook_usage": _mean_of(losses, "codebook_usage"),
                 "codebook_perplexity": _mean_of(losses, "codebook_perplexity"),
                 # the perplexity above counts codes of sampled z_c (noise under collapse); this one the codes
@@ -190,17 +194,24 @@ def ratio_lines(table: list[dict]) -> list[str]:
             paired = sorted(set(row["cost_per_seed"]) & set(act["cost_per_seed"]))
             if not paired:
                 continue
-            ratios = " | ".join(f"{_paired_mean(row, paired, k) / _paired_mean(act, paired, k):.2f}" for k in keys)
-            rows.append(f"| {row['task']} | {row['mode']} | {', '.join(map(str, paired))} | {ratios} |")
+            together = [s for s in paired if row["cost_per_seed"][s]["latency_paired"]]
+            seeds = {k: together if "ms_p" in k and together else paired for k in keys}
+            ratios = " | ".join(f"{_paired_mean(row, seeds[k], k) / _paired_mean(act, seeds[k], k):.2f}" for k in keys)
+            timed = ", ".join(map(str, together)) or "none"
+            rows.append(f"| {row['task']} | {row['mode']} | {', '.join(map(str, paired))} | {ratios} | {timed} |")
     if not rows:  # no task has both policies (e.g. a QIL-only ablation)
         return []
     header = [
         "",
-        "QIL / ACT (1.00 = equal, < 1 = QIL cheaper), means over the training seeds both policies ran:",
+        "QIL / ACT (1.00 = equal, < 1 = QIL cheaper), means over the training seeds both policies ran. The last "
+        "column names the seeds whose `select_action` the two were timed on taking turns in one process; where "
+        "there are any, the latency ratios are over those alone. Without them the latencies were timed in each "
+        "run's own session, hours apart on a machine whose speed drifts by tens of percent, and their ratio is "
+        "not a comparison:",
         "",
-        "| task | latent | seeds | " + " | ".join(keys) + " |",
+        "| task | latent | seeds | " + " | ".join(keys) + " | latency timed together |",
     ]
-    return [*header, "|---|---|---|" + "---|" * len(keys), *rows]
+    return [*header, "|---|---|---|" + "---|" * (len(keys) + 1), *rows]
 
 
 def versus_act(results: list[dict]) -> list[dict]:

@@ -2,10 +2,12 @@
 
 For each task of the profile: record the demos once, then for each policy and training seed train with
 lerobot-train, evaluate with lerobot-eval on seeds never used for the demos (QIL in both latent modes,
-from the same checkpoint) and time `select_action`. Each training, each evaluation and each (profile, task,
-policy, seed) result is cached under `benchmarks/runs/<profile>/<task>/<policy>_seed<seed>/`, so an
-interrupted run resumes from the first step not done. The tables and the figure are written to
-`benchmarks/results/<profile>.{json,md,png}`; `--report-only` writes them from the finished runs alone.
+from the same checkpoint) and time `select_action`; once both policies of a task and seed are trained,
+the two are timed again taking turns in one process, and the report's QIL / ACT latency ratios use that.
+Each training, each evaluation and each (profile, task, policy, seed) result is cached under
+`benchmarks/runs/<profile>/<task>/<policy>_seed<seed>/`, so an interrupted run resumes from the first step
+not done. The tables and the figure are written to `benchmarks/results/<profile>.{json,md,png}`;
+`--report-only` writes them from the finished runs alone.
 """
 
 import argparse
@@ -25,6 +27,7 @@ from report import write_report
 
 HERE = Path(__file__).resolve().parent
 POLICIES = ("act", "qil")
+QIL_MODES = ("prior", "recent_actions")  # both evaluated from every QIL checkpoint
 
 
 def data_root(profile: Profile, task: str) -> Path:
@@ -202,8 +205,8 @@ def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> 
         return done
     run_dir = run_path(profile, task, policy, seed)
     stats = train(profile, task, policy, seed, data)
-    checkpoint = run_dir / "train" / "checkpoints" / "last" / "pretrained_model"
-    modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in ("prior", "recent_actions")}
+    checkpoint = checkpoint_of(profile, task, policy, seed)
+    modes = {"default": {}} if policy == "act" else {m: {"latent_source": m} for m in QIL_MODES}
     evals = {}
     for mode, overrides in modes.items():
         out = run_dir / f"eval_{mode}"
@@ -213,6 +216,49 @@ def run_one(profile: Profile, task: str, policy: str, seed: int, data: Path) -> 
     result = {"task": task, "policy": policy, "seed": seed, "train": stats, "eval": evals, "latency": latency}
     (run_dir / "result.json").write_text(json.dumps(result, indent=1))
     return result
+
+
+def checkpoint_of(profile: Profile, task: str, policy: str, seed: int) -> Path:
+    return run_path(profile, task, policy, seed) / "train" / "checkpoints" / "last" / "pretrained_model"
+
+
+def paired_latency(qil: Profile, act: Profile, task: str, seed: int, measure: bool) -> dict | None:
+    """`select_action` of QIL (both latent modes) and ACT for one task and training seed, timed in one process
+    with the policies taking turns: each result.json's own timing ran in its run's session, hours apart on a
+    machine whose speed drifts by tens of percent, so only these pairs make a QIL / ACT ratio. Cached beside
+    QIL's run as {policy: {mode: timing}}; timed here if `measure` and both checkpoints are on disk, else
+    None until then."""
+    path = run_path(qil, task, "qil", seed).with_name(f"latency_seed{seed}.json")
+    checkpoints = {"act": checkpoint_of(act, task, "act", seed), "qil": checkpoint_of(qil, task, "qil", seed)}
+    if not path.is_file():
+        if not measure or not all(c.is_dir() for c in checkpoints.values()):
+            return None
+        runs = {"act/default": (checkpoints["act"], act.eval_overrides)}
+        runs |= {f"qil/{m}": (checkpoints["qil"], {**qil.eval_overrides, "latent_source": m}) for m in QIL_MODES}
+        data = training_data(qil, task)
+        print(f"[select_action] {task} seed {seed}: QIL and ACT taking turns", flush=True)
+        timed = select_action_latency(runs, data, f"local/{data.name}")
+        paired = {}
+        for name, timing in timed.items():
+            policy, mode = name.split("/")
+            paired.setdefault(policy, {})[mode] = timing
+        path.write_text(json.dumps(paired, indent=1))
+    return json.loads(path.read_text())
+
+
+def with_paired_latency(results: list[dict], owners: dict, measure: bool) -> list[dict]:
+    """`results` with the latency of every (task, seed) both policies ran replaced by their paired timing
+    (`paired_latency`), marked `latency_paired`; the rest keep their own run's timing, marked unpaired."""
+    ran = {(r["task"], r["policy"], r["seed"]) for r in results}
+    out = []
+    for r in results:
+        task, seed = r["task"], r["seed"]
+        paired = None
+        if {(task, "act", seed), (task, "qil", seed)} <= ran:
+            paired = paired_latency(owners[task, "qil", seed], owners[task, "act", seed], task, seed, measure)
+        latency = paired[r["policy"]] if paired else r["latency"]
+        out.append({**r, "latency": latency, "latency_paired": paired is not None})
+    return out
 
 
 def machine() -> dict:
@@ -307,8 +353,9 @@ def main() -> None:
         if not torch.cuda.is_available():
             sys.exit(f"profile {profile.name!r} needs a CUDA GPU and none is visible here: skipped.")
     results, missing, data = [], [], {}
+    planned = planned_runs(profile, tasks, POLICIES)
     # the report covers every task, policy and seed whichever of them this call trains, so it never drops rows
-    for owner, task, policy, seed in planned_runs(profile, tasks, POLICIES):
+    for owner, task, policy, seed in planned:
         if (
             policy in args.policies
             and task in (args.tasks or tasks)
@@ -326,6 +373,8 @@ def main() -> None:
             missing.append(f"{task} {policy} seed {seed}" + ("" if owner is profile else f" (profile {owner.name})"))
     if not results:
         sys.exit(f"profile {profile.name!r} has no finished runs yet: nothing to report.")
+    owners = {(task, policy, seed): owner for owner, task, policy, seed in planned}
+    results = with_paired_latency(results, owners, measure=not args.report_only)
     write_report(profile, results, machine(), HERE / "results", missing)
 
 

@@ -147,7 +147,7 @@ def test_cost_ratios_pair_the_seeds_both_policies_ran():
         r["policy"] = "qil"
     qil2["train"]["train_step_ms_median"] = 600.0  # seed 2 only QIL has, trained on a slower day
     lines = report.ratio_lines(report.aggregate([act, qil1, qil2]))
-    assert lines[-1] == "| StackCubes-v0 | default | 1 | 1.00 | 1.00 | 1.00 | 1.00 |"  # not 2.00 from the means
+    assert lines[-1] == "| StackCubes-v0 | default | 1 | 1.00 | 1.00 | 1.00 | 1.00 | none |"  # not 2.00 from the means
 
 
 def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp_path, monkeypatch):
@@ -265,3 +265,30 @@ def test_a_run_of_some_tasks_keeps_the_other_tasks_rows_in_the_report(tmp_path, 
     report = (tmp_path / "results" / "two-tasks.md").read_text()
     assert "| StackCubes-v0 | act |" in report  # the task this call did not name
     assert "BoxLid-v0 act seed 1" in report  # listed under "Not run yet"
+
+
+def test_latency_ratios_use_the_timing_of_both_policies_together_where_it_exists(tmp_path, monkeypatch):
+    bench, report = import_module("run_benchmark"), import_module("report")
+    monkeypatch.setattr(bench, "HERE", tmp_path)
+    profile = replace(bench.PROFILES["cpu"], tasks=("StackCubes-v0",), train_seeds=(1, 2))
+    act1, qil1, act2, qil2 = _result(1, 3), _result(1, 3), _result(2, 3), _result(2, 3)
+    for qil in (qil1, qil2):
+        qil["policy"], qil["eval"] = "qil", {"prior": qil["eval"]["default"]}
+        qil["latency"] = {"prior": {**qil["latency"]["default"], "chunk_ms_p50": 4.0}}  # its own session: 4x ACT
+    timing = {k: 1.0 for k in ("select_action_ms_p50", "select_action_ms_p95", "chunk_ms_p95")}
+    together = {"act": {"default": {**timing, "chunk_ms_p50": 2.0}}, "qil": {"prior": {**timing, "chunk_ms_p50": 1.0}}}
+    bench.run_path(profile, "StackCubes-v0", "qil", 1).parent.mkdir(parents=True)
+    bench.run_path(profile, "StackCubes-v0", "qil", 1).with_name("latency_seed1.json").write_text(json.dumps(together))
+    owners = {("StackCubes-v0", p, s): profile for p in ("act", "qil") for s in (1, 2)}
+
+    # seed 2 has no paired timing and no checkpoints to make one from: it keeps its runs' own timings
+    results = bench.with_paired_latency([act1, qil1, act2, qil2], owners, measure=True)
+    assert [r["latency_paired"] for r in results] == [True, True, False, False]
+    assert results[1]["latency"]["prior"]["chunk_ms_p50"] == 1.0
+    assert results[3]["latency"]["prior"]["chunk_ms_p50"] == 4.0
+    assert not bench.run_path(profile, "StackCubes-v0", "qil", 2).with_name("latency_seed2.json").exists()
+    lines = report.ratio_lines(report.aggregate(results))
+    assert lines[-1].startswith("| StackCubes-v0 | prior | 1, 2 |") and lines[-1].endswith("| 1 |")
+    assert lines[-1].split(" | ")[-2] == "0.50"  # chunk ms over seed 1 alone: 1 against 2, not seed 2's 4 vs 1
+    apart = report.ratio_lines(report.aggregate(results[2:]))
+    assert apart[-1].endswith("| 4.00 | none |")
