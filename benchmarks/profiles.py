@@ -555,8 +555,9 @@ PROFILES = {
     # played open loop, miss the peg (all 4 of demo 17's; replay_check.py), so the policies learn a few misses;
     # redrawn, they learn none. Does that lift the insertion from 60%? Measured (seed 1): inserted QIL 44 / 46%
     # (64 / 66 on the unverified copies; 5 / 15 episodes, p 0.041), ACT 54% (74; 2 / 12, p 0.013), ring picked
-    # 98, 100%; QIL seed 2: 52 / 54% (54 / 56; 9 / 10, p 1). Over seeds 1, 2 QIL 48 +- 6 against 59 +- 7: no
-    # lift. The check redrew 24 layouts, which changes every draw after them too.
+    # 98, 100%. Seeds 1-3: QIL 44, 52, 70% (64, 54, 62 unverified), ACT 54, 46, 50% (74, 60, 48); QIL 55 +- 13
+    # against 60 +- 5, ACT 50 +- 4 against 61 +- 13: no lift. The check redrew 24 layouts, which changes every
+    # draw after them too.
     "cpu-ring-lift-verified": replace(
         _RING_4K_LIFT, name="cpu-ring-lift-verified", steps=12000, train_seeds=(1, 2, 3), verify_copies=True
     ),
