@@ -186,7 +186,8 @@ def markdown(profile, table: list[dict], machine: dict, missing: list[str], pair
 
 def ratio_lines(table: list[dict]) -> list[str]:
     """QIL / ACT per task and latent mode for the cost figures the issue's targets name (< 1 = QIL cheaper)."""
-    keys = ("train_step_ms", "peak_rss_mb", "select_action_ms_p50", "chunk_ms_p50")
+    latency_keys = ("select_action_ms_p50", "chunk_ms_p50")
+    keys = ("train_step_ms", "peak_rss_mb", *latency_keys)
     rows = []
     for row in table:
         act = next((r for r in table if r["task"] == row["task"] and r["policy"] == "act"), None)
@@ -195,7 +196,7 @@ def ratio_lines(table: list[dict]) -> list[str]:
             if not paired:
                 continue
             together = [s for s in paired if row["cost_per_seed"][s]["latency_paired"]]
-            seeds = {k: together if "ms_p" in k and together else paired for k in keys}
+            seeds = {k: together if k in latency_keys and together else paired for k in keys}
             ratios = " | ".join(f"{_paired_mean(row, seeds[k], k) / _paired_mean(act, seeds[k], k):.2f}" for k in keys)
             timed = ", ".join(map(str, together)) or "none"
             rows.append(f"| {row['task']} | {row['mode']} | {', '.join(map(str, paired))} | {ratios} | {timed} |")

@@ -229,33 +229,34 @@ def paired_latency(qil: Profile, act: Profile, task: str, seed: int, measure: bo
     QIL's run as {policy: {mode: timing}}; timed here if `measure` and both checkpoints are on disk, else
     None until then."""
     path = run_path(qil, task, "qil", seed).with_name(f"latency_seed{seed}.json")
+    if path.is_file():
+        return json.loads(path.read_text())
     checkpoints = {"act": checkpoint_of(act, task, "act", seed), "qil": checkpoint_of(qil, task, "qil", seed)}
-    if not path.is_file():
-        if not measure or not all(c.is_dir() for c in checkpoints.values()):
-            return None
-        runs = {"act/default": (checkpoints["act"], act.eval_overrides)}
-        runs |= {f"qil/{m}": (checkpoints["qil"], {**qil.eval_overrides, "latent_source": m}) for m in QIL_MODES}
-        data = training_data(qil, task)
-        print(f"[select_action] {task} seed {seed}: QIL and ACT taking turns", flush=True)
-        timed = select_action_latency(runs, data, f"local/{data.name}")
-        paired = {}
-        for name, timing in timed.items():
-            policy, mode = name.split("/")
-            paired.setdefault(policy, {})[mode] = timing
-        path.write_text(json.dumps(paired, indent=1))
-    return json.loads(path.read_text())
+    if not measure or not all(c.is_dir() for c in checkpoints.values()):
+        return None
+    runs = {("act", "default"): (checkpoints["act"], act.eval_overrides)}
+    runs |= {("qil", m): (checkpoints["qil"], {**qil.eval_overrides, "latent_source": m}) for m in QIL_MODES}
+    data = training_data(qil, task)
+    print(f"[select_action] {task} seed {seed}: QIL and ACT taking turns", flush=True)
+    paired = {}
+    for (policy, mode), timing in select_action_latency(runs, data, f"local/{data.name}").items():
+        paired.setdefault(policy, {})[mode] = timing
+    path.write_text(json.dumps(paired, indent=1))
+    return paired
 
 
 def with_paired_latency(results: list[dict], owners: dict, measure: bool) -> list[dict]:
     """`results` with the latency of every (task, seed) both policies ran replaced by their paired timing
     (`paired_latency`), marked `latency_paired`; the rest keep their own run's timing, marked unpaired."""
     ran = {(r["task"], r["policy"], r["seed"]) for r in results}
+    pairs = {
+        (task, seed): paired_latency(owners[task, "qil", seed], owners[task, "act", seed], task, seed, measure)
+        for task, policy, seed in ran
+        if policy == "qil" and (task, "act", seed) in ran
+    }
     out = []
     for r in results:
-        task, seed = r["task"], r["seed"]
-        paired = None
-        if {(task, "act", seed), (task, "qil", seed)} <= ran:
-            paired = paired_latency(owners[task, "qil", seed], owners[task, "act", seed], task, seed, measure)
+        paired = pairs.get((r["task"], r["seed"]))
         latency = paired[r["policy"]] if paired else r["latency"]
         out.append({**r, "latency": latency, "latency_paired": paired is not None})
     return out
