@@ -243,3 +243,48 @@ def test_backbone_gets_its_own_learning_rate_group():
     assert sum(p.numel() for g in groups for p in g["params"]) == sum(
         p.numel() for p in policy.parameters() if p.requires_grad
     )
+
+
+def test_previous_action_input_is_the_frame_before_or_the_state_where_there_is_none():
+    """The first action step is the input, not a target; padded, the joint state stands in for it."""
+    config = tiny_config(previous_action_input=True, latent_source="prior")
+    assert config.action_delta_indices == [-1, 0, 1, 2, 3, 4]
+    policy = QILPolicy(config).eval()
+    batch = random_batch(config, batch_size=2)
+    with torch.no_grad():
+        base, _ = policy.forward(batch)
+        moved = {**batch, "action": batch["action"].clone()}
+        moved["action"][:, 0] += 3.0
+        assert not torch.isclose(policy.forward(moved)[0], base)  # the input changes the prediction
+        moved["action_is_pad"] = batch["action_is_pad"].clone()
+        moved["action_is_pad"][:, 0] = True
+        padded, _ = policy.forward(moved)
+        moved["action"][:, 0] = policy.state_to_action(batch["observation.state"])
+        moved["action_is_pad"][:, 0] = False
+        torch.testing.assert_close(padded, policy.forward(moved)[0])  # padded = the state, whatever was there
+
+
+def test_previous_action_input_at_inference_is_the_last_executed_action():
+    config = tiny_config(previous_action_input=True, latent_source="prior", n_action_steps=2)
+    policy = QILPolicy(config).eval()
+    obs = observation(random_batch(config, batch_size=2))
+    state_as_action = policy.state_to_action(obs["observation.state"])
+
+    def chunk_after(previous):
+        encoder_out, pos = policy.model.encode_observation(obs, policy._images(obs), previous)
+        code = policy.quantizer.codes(policy.model.prior_logits(encoder_out).argmax(-1))
+        return policy.model.decode(encoder_out, pos, code)
+
+    with torch.no_grad():
+        torch.testing.assert_close(policy.predict_action_chunk(obs), chunk_after(state_as_action))
+        executed = [policy.select_action(obs) for _ in range(2)]
+        after = policy.predict_action_chunk(obs)
+        torch.testing.assert_close(after, chunk_after(executed[-1]))
+        assert not torch.allclose(after, chunk_after(state_as_action))
+
+
+def test_a_chunk_without_the_previous_step_is_refused():
+    config = tiny_config(previous_action_input=True)
+    batch = random_batch(tiny_config(), batch_size=2)  # 5 steps: the chunk alone
+    with pytest.raises(ValueError, match="6"):
+        QILPolicy(config).forward(batch)
