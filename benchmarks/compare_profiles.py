@@ -4,7 +4,10 @@
         --profiles cpu-demo cpu-demo-pw1
 
 Reads the finished runs each profile's own report holds (`runs/<profile>/<task>/<policy>_seed*/result.json`,
-with the seeds it pools from `seeds_from` and ACT's from `act_from`); nothing is trained. Writes
+with the seeds it pools from `seeds_from` and ACT's from `act_from`); nothing is trained. `<profile>@<step>`
+reads those runs' checkpoints at that step instead, as `steps_curve.py` evaluated them
+(`<policy>_seed*/curve/eval_<step>_<variant>.json`, the variant that is the profile's own execution; QIL in its
+default latent mode), so a shorter profile can be set beside a longer one's early checkpoints. Writes
 `results/compare_<name>.{json,md,png}`: each profile's QIL arguments (with any shared argument that differs
 from the first profile's), each latent mode's success per training seed, their mean and std, the episodes
 each later profile's run succeeds on alone and the first profile's run alone (same training seed and
@@ -19,22 +22,47 @@ import sys
 import matplotlib
 from profiles import PROFILES
 from report import SUBTASKS, discordant, first_subtask_done, per_seed_rate
-from run_benchmark import HERE, finished, planned_runs
+from run_benchmark import HERE, finished, planned_runs, run_path
+from steps_curve import VARIANTS
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+
+def profile_spec(spec: str) -> str:
+    """`<profile>` or `<profile>@<step>` (argparse type): the profile must exist and the step be a number."""
+    name, at, step = spec.partition("@")
+    if name not in PROFILES or (at and not step.isdigit()):
+        raise argparse.ArgumentTypeError(f"{spec!r} is not a profile (or profile@step) of {sorted(PROFILES)}")
+    return spec
+
+
+def finished_runs(spec: str, task: str, policy: str) -> list[dict]:
+    """The finished runs the profile's own report holds (its seeds, ACT's from `act_from`, pooled `seeds_from`),
+    or with `@<step>` their steps_curve evaluations at that step, as {"seed", "eval": {mode: episodes}}."""
+    name, _, step = spec.partition("@")
+    profile = PROFILES[name]
+    runs = planned_runs(profile, [task], [policy])
+    if not step:
+        return [r for run in runs if (r := finished(*run))]
+    variant = next((v for v, overrides in VARIANTS.items() if overrides == profile.eval_overrides), None)
+    if variant is None:
+        sys.exit(f"profile {name!r} evaluates with {profile.eval_overrides}, which no steps_curve.py variant is")
+    latent = [a.removeprefix("--policy.latent_source=") for a in profile.qil_args if "latent_source=" in a]
+    mode = "default" if policy == "act" else (latent or ["prior"])[-1]
+    paths = {run[3]: run_path(*run) / "curve" / f"eval_{int(step)}_{variant}.json" for run in runs}
+    return [{"seed": seed, "eval": {mode: json.loads(p.read_text())}} for seed, p in paths.items() if p.is_file()]
 
 
 def rows(profiles: list[str], task: str, policy: str) -> list[dict]:
     """One row per (profile, latent mode) with each finished seed's success and first-subtask rate (%), and
     per seed shared with the first profile, the episodes only it / only the first profile succeeds on."""
     out, episodes_of = [], {}
-    base = PROFILES[profiles[0]].shared_args
+    base = PROFILES[profiles[0].partition("@")[0]].shared_args
     for name in profiles:
-        profile = PROFILES[name]
+        profile = PROFILES[name.partition("@")[0]]
         args = [*(profile.qil_args if policy == "qil" else ()), *(a for a in profile.shared_args if a not in base)]
-        # the runs the profile's own report holds: its seeds, ACT's from `act_from`, pooled `seeds_from`
-        results = [r for run in planned_runs(profile, [task], [policy]) if (r := finished(*run))]
+        results = finished_runs(name, task, policy)
         if not results:
             sys.exit(f"profile {name!r} has no finished {policy} run on {task}")
         seeds = [r["seed"] for r in results]
@@ -115,7 +143,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--name", required=True, help="suffix of the results files")
     parser.add_argument("--task", required=True, choices=sorted(SUBTASKS))
-    parser.add_argument("--profiles", nargs="+", required=True, choices=sorted(PROFILES))
+    parser.add_argument("--profiles", nargs="+", required=True, type=profile_spec, help="<profile>[@<step>]")
     parser.add_argument("--policy", default="qil", choices=("act", "qil"))
     args = parser.parse_args()
     table = rows(args.profiles, args.task, args.policy)

@@ -1,5 +1,6 @@
 """The benchmark's report: the spread it prints and the training seeds it pools from other profiles."""
 
+import argparse
 import json
 import sys
 from dataclasses import replace
@@ -183,6 +184,39 @@ def test_compare_profiles_lists_each_seeds_success_and_the_spread_over_seeds(tmp
     lines = compare.markdown(rows, "StackCubes-v0", "qil").splitlines()
     assert "prior_weight=1 chunk_size=40 |" in lines[-1]  # b's own arguments and the shared one it changes
     assert "chunk_size" not in lines[-2]
+
+
+def test_compare_profiles_sets_a_profile_beside_another_ones_checkpoints_at_a_step(tmp_path, monkeypatch):
+    bench, compare = import_module("run_benchmark"), import_module("compare_profiles")
+    monkeypatch.setattr(bench, "HERE", tmp_path)
+    long = replace(bench.PROFILES["cpu-ring-lift-verified"], name="long", train_seeds=(1, 2))
+    short = replace(long, name="short", steps=4000, qil_args=(*long.qil_args, "--policy.previous_action_input=true"))
+    for profile in (long, short):
+        monkeypatch.setitem(compare.PROFILES, profile.name, profile)
+    for seed in (1, 2):  # long's runs at 12000 steps stack 30 episodes, its 4000-step checkpoints 10
+        run = bench.run_path(long, "RingInsertion-v0", "qil", seed)
+        (run / "curve").mkdir(parents=True)
+        (run / "result.json").write_text(json.dumps({**_result(seed, 30), "policy": "qil"}))
+        curve = _result(seed, 10)["eval"]["default"]
+        (run / "curve" / "eval_4000_ensemble.json").write_text(json.dumps(curve))
+    run = bench.run_path(short, "RingInsertion-v0", "qil", 1)
+    run.mkdir(parents=True)
+    result = {**_result(1, 20), "policy": "qil"}
+    result["eval"] = {"prior": result["eval"]["default"]}
+    (run / "result.json").write_text(json.dumps(result))
+
+    rows = compare.rows(["long@4000", "short"], "RingInsertion-v0", "qil")
+    assert [(r["profile"], r["mode"], r["success_pct_per_seed"]) for r in rows] == [
+        ("long@4000", "prior", {1: 20.0, 2: 20.0}),  # the checkpoints at 4000 steps, not the runs' 60%
+        ("short", "prior", {1: 40.0}),
+    ]
+    assert rows[1]["only_here_only_first_p_per_seed"] == {1: (10, 0, pytest.approx(2 / 2**10))}
+    assert compare.rows(["long"], "RingInsertion-v0", "qil")[0]["success_pct_per_seed"] == {1: 60.0, 2: 60.0}
+    with pytest.raises(SystemExit, match="no finished"):
+        compare.rows(["long@8000"], "RingInsertion-v0", "qil")  # no evaluation at that step
+    for bad in ("nope", "long@", "long@4k"):
+        with pytest.raises(argparse.ArgumentTypeError, match="not a profile"):
+            compare.profile_spec(bad)
 
 
 def test_seeds_at_one_rate_share_one_label_in_the_compare_figure():
