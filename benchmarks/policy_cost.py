@@ -1,10 +1,11 @@
 """The cost of the quantizer: QIL vs LeRobot's ACT with the same dataset and sizes.
 
-For each benchmark profile given (default: `cpu` and `cpu-pixels`), records its StackCubes-v0 demos
-(cached, shared with `run_benchmark.py`), runs lerobot-train for `--steps` steps per policy, alternating
-ACT and QIL `--repeats` times (never two at once), and reports parameters, median train step time, peak
-RSS, checkpoint size, `select_action` latency (QIL in both latent modes, the policies taking turns) and
-QIL / ACT ratios. Writes `benchmarks/results/policy_cost.{json,md}`.
+For each benchmark profile given (default: `cpu` and `cpu-pixels`), records its demos of `--task`
+(StackCubes-v0 unless named; cached, shared with `run_benchmark.py`), runs lerobot-train for `--steps` steps
+per policy, alternating ACT and QIL `--repeats` times (never two at once), and reports parameters, median
+train step time, peak RSS, checkpoint size, `select_action` latency (QIL in both latent modes, the policies
+taking turns) and QIL / ACT ratios. Writes `benchmarks/results/policy_cost.{json,md}` (`policy_cost_<name>`
+with `--name`).
 
     OMP_NUM_THREADS=1 python benchmarks/policy_cost.py --steps 60 --repeats 2
 """
@@ -14,23 +15,20 @@ import json
 import os
 import statistics
 from dataclasses import replace
-from pathlib import Path
 
 from measure import select_action_latency
 from profiles import PROFILES
 from run_benchmark import HERE, machine, record_demos, train_one
 
-TASK = "StackCubes-v0"
 
-
-def measure_profile(name: str, steps: int, repeats: int) -> list[dict]:
+def measure_profile(name: str, steps: int, repeats: int, task: str = "StackCubes-v0") -> list[dict]:
     """Train ACT, QIL, ACT, QIL, ... (`repeats` runs each) and time `select_action` with the policies taking turns.
 
     The machine's speed drifts by tens of percent between consecutive runs, so each figure is the median over
     the alternating repeats, never one run against another.
     """
     profile = PROFILES[name]
-    data = record_demos(profile, TASK)
+    data = record_demos(profile, task)
     short = replace(profile, steps=steps)
     runs_dir = HERE / "runs" / "policy_cost" / name
     trains = {"act": [], "qil": []}
@@ -62,6 +60,7 @@ def measure_profile(name: str, steps: int, repeats: int) -> list[dict]:
 def markdown(rows: list[dict], info: dict) -> str:
     lines = [
         f"Machine: {info['cores']} cores, {info['memory_gb']} GB, torch threads: {info['torch_threads']}. "
+        f"{info.get('task', 'StackCubes-v0')} demos. "
         "ACT and QIL trained alternately, never two at once; step time and RSS are medians over the repeats.",
         "",
         "| profile | policy | latent | params | step ms (median; each run) | peak RSS MB | ckpt MB "
@@ -94,20 +93,22 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=2, help="training runs per policy, alternating")
     parser.add_argument("--report-only", action="store_true", help="rewrite the markdown from the saved json")
+    parser.add_argument("--task", default="StackCubes-v0", help="whose demos the policies train on")
+    parser.add_argument("--name", help="suffix of the results files (policy_cost_<name>)")
     args = parser.parse_args()
-    out = HERE / "results"
+    out = HERE / "results" / ("policy_cost" + (f"_{args.name}" if args.name else ""))
     if args.report_only:
-        saved = json.loads((out / "policy_cost.json").read_text())
-        (out / "policy_cost.md").write_text(markdown(saved["rows"], saved["machine"]))
+        saved = json.loads(out.with_suffix(".json").read_text())
+        out.with_suffix(".md").write_text(markdown(saved["rows"], saved["machine"]))
         return
-    rows = [row for name in args.profiles for row in measure_profile(name, args.steps, args.repeats)]
-    info = {**machine(), "torch_threads": os.environ.get("OMP_NUM_THREADS", "default")}
-    out.mkdir(exist_ok=True)
-    (out / "policy_cost.json").write_text(
+    rows = [row for name in args.profiles for row in measure_profile(name, args.steps, args.repeats, args.task)]
+    info = {**machine(), "torch_threads": os.environ.get("OMP_NUM_THREADS", "default"), "task": args.task}
+    out.parent.mkdir(exist_ok=True)
+    out.with_suffix(".json").write_text(
         json.dumps({"machine": info, "steps": args.steps, "repeats": args.repeats, "rows": rows}, indent=1)
     )
-    (out / "policy_cost.md").write_text(markdown(rows, info))
-    print(Path(out / "policy_cost.md").read_text())
+    out.with_suffix(".md").write_text(markdown(rows, info))
+    print(out.with_suffix(".md").read_text())
 
 
 if __name__ == "__main__":
