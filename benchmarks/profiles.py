@@ -561,16 +561,6 @@ PROFILES = {
     "cpu-ring-lift-verified": replace(
         _RING_4K_LIFT, name="cpu-ring-lift-verified", steps=12000, train_seeds=(1, 2, 3), verify_copies=True
     ),
-    # `cpu-ring-lift-verified` at 4000 steps, QIL with `previous_action_input`: the encoder also sees the joint
-    # target the arm is tracking. The arm trails its targets, and the stuck rings' hands leave the carry 10 mm
-    # off the axis, where the joint state alone does not say where the arm is headed. QIL only; its baseline is
-    # the 4000-step checkpoints of `cpu-ring-lift-verified` (`steps_curve.py`, the same constant learning rate).
-    "cpu-4k-ring-lift-verified-prev": replace(
-        _RING_4K_LIFT,
-        name="cpu-4k-ring-lift-verified-prev",
-        verify_copies=True,
-        qil_args=(*_RING_4K_LIFT.qil_args, "--policy.previous_action_input=true"),
-    ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured

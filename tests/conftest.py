@@ -71,9 +71,8 @@ def random_batch(config, batch_size: int = 4, seed: int = 0) -> dict:
     }
     for key in config.image_features:
         batch[key] = torch.rand(batch_size, *config.input_features[key].shape, generator=g)
-    steps = len(config.action_delta_indices)  # with `previous_action_input`, the previous frame's first
-    batch["action"] = torch.randn(batch_size, steps, 8, generator=g)
-    batch["action_is_pad"] = torch.zeros(batch_size, steps, dtype=torch.bool)
+    batch["action"] = torch.randn(batch_size, config.chunk_size, 8, generator=g)
+    batch["action_is_pad"] = torch.zeros(batch_size, config.chunk_size, dtype=torch.bool)
     return batch
 
 

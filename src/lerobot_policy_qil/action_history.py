@@ -86,7 +86,3 @@ class ActionHistory:
         have = 0 if self._actions is None or self._actions.shape[0] != pad.shape[0] else self._actions.shape[1]
         padding = pad[:, None].expand(-1, self.length - have, -1)
         return padding if have == 0 else torch.cat([padding, self._actions], dim=1)
-
-    def last(self, pad: Tensor) -> Tensor:
-        """(B, A): the action executed last, or `pad` before the episode's first."""
-        return self.chunk(pad)[:, -1]

@@ -86,13 +86,6 @@ class QILConfig(ACTConfig):
         style_kl_weight: Weight of the style latent's KL term (only for `style="latent"`).
         tasks: Task strings known to `style="task"`, in embedding order. Left empty, it is filled from the
             training dataset's metadata when the policy is built, then saved with the checkpoint.
-        previous_action_input: Give the observation encoder one more token: the last executed action, the
-            joint target the arm is tracking. A position-controlled arm trails its targets (by up to 3 cm in
-            the Panda suite's fast moves), and the joint state alone does not say how far or where to. In
-            training it is the dataset's action one frame back (`action_delta_indices` starts at -1); in
-            inference the last action `select_action` returned. Before an episode's first action it is the
-            joint state, mapped into the action's normalization as the action history pads (the dataset's
-            mean action where the actions are not joint targets). LeRobot's ACT has no such input.
 
     Defaults that depart from `ACTConfig`: `pretrained_backbone_weights` is None so a fresh offline machine
     can train (ImageNet weights are a download). To use them where torchvision has them cached, pass
@@ -146,9 +139,6 @@ class QILConfig(ACTConfig):
     style_kl_weight: float = 10.0
     tasks: list[str] = field(default_factory=list)
 
-    # Observation of the arm's own command.
-    previous_action_input: bool = False
-
     def __post_init__(self):
         super().__post_init__()
         _check_choice("quantizer", self.quantizer, QUANTIZERS)
@@ -201,11 +191,6 @@ class QILConfig(ACTConfig):
         super().validate_features()
         if self.prior_weight is None:  # the measured better weight per observation type (docstring)
             self.prior_weight = 0.01 if self.image_features else 1.0
-
-    @property
-    def action_delta_indices(self) -> list[int]:
-        """The chunk to predict, preceded by the previous frame's action with `previous_action_input`."""
-        return list(range(-int(self.previous_action_input), self.chunk_size))
 
     @property
     def num_codes(self) -> int:

@@ -105,11 +105,7 @@ class QILPolicy(ACTPolicy):
             self.eval()
         check_observation(batch, self.config)
         check_finite(batch)
-        previous = None
-        if self.config.previous_action_input:
-            batch_size = batch[next(iter(self.config.input_features))].shape[0]
-            previous = self._history.last(self._history_pad(batch, batch_size))  # (B, A)
-        encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch), previous)
+        encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch))
         if self.config.latent_source == "prior":
             z_q = self.quantizer.codes(self.model.prior_logits(encoder_out).argmax(-1))
         else:
@@ -123,27 +119,14 @@ class QILPolicy(ACTPolicy):
 
         batch: `action` (B, chunk_size, action_dim), `action_is_pad` (B, chunk_size) bool, images
         (B, 3, H, W) per camera and/or `observation.environment_state` (B, env_dim), optionally
-        `observation.state` (B, state_dim) and, for `style="task"`, `task` (B,) strings. With
-        `previous_action_input`, `action` and `action_is_pad` hold one more step first: the previous frame's.
+        `observation.state` (B, state_dim) and, for `style="task"`, `task` (B,) strings.
         """
         check_observation(batch, self.config)
         check_finite(batch)
         actions, is_pad = batch[ACTION], batch["action_is_pad"]
-        expected = len(self.config.action_delta_indices)
-        if actions.shape[1] != expected:
-            raise ValueError(
-                f"`action` has {actions.shape[1]} steps per sample, but this config's `action_delta_indices` "
-                f"asks for {expected}: load the dataset with them (lerobot-train does)."
-            )
-        previous = None
-        if self.config.previous_action_input:
-            # Where the previous frame lies before the episode, the history's padding stands in for it.
-            pad = self._history_pad(batch, actions.shape[0])
-            previous = torch.where(is_pad[:, :1], pad, actions[:, 0])  # (B, A)
-            actions, is_pad = actions[:, 1:], is_pad[:, 1:]
         encoded = self.action_encoder(actions, is_pad)
         quantized = self.quantizer(encoded.z_c)  # z_q: (B, m)
-        encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch), previous)
+        encoder_out, encoder_pos = self.model.encode_observation(batch, self._images(batch))
         latent = torch.cat([quantized.z_q, self._style(batch, actions.shape[0], encoded)], dim=-1)
         actions_hat = self.model.decode(encoder_out, encoder_pos, latent)  # (B, chunk, A)
 
@@ -178,16 +161,13 @@ class QILPolicy(ACTPolicy):
 
     def _recent_actions(self, batch: dict[str, Tensor], batch_size: int) -> Tensor:
         """(B, chunk_size, A): executed actions, padded with the current joint state at episode start."""
-        return self._history.chunk(self._history_pad(batch, batch_size))
-
-    def _history_pad(self, batch: dict[str, Tensor], batch_size: int) -> Tensor:
-        """(B, A): what stands for actions before an episode's first, in the action's normalization."""
         action_dim = self.config.action_feature.shape[0]
         state = self.config.robot_state_feature
         if state is not None and state.shape[0] == action_dim:
-            return self.state_to_action(batch[OBS_STATE])
-        # no joint state to pad with: the dataset's mean action (0 after normalization)
-        return self.state_to_action.shift.new_zeros(batch_size, action_dim)
+            pad = self.state_to_action(batch[OBS_STATE])
+        else:  # no joint state to pad with: the dataset's mean action (0 after normalization)
+            pad = self.state_to_action.shift.new_zeros(batch_size, action_dim)
+        return self._history.chunk(pad)
 
     def _style(self, batch: dict, batch_size: int, encoded) -> Tensor:
         """(B, style_dim) style variable, or (B, 0) without style."""

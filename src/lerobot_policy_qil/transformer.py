@@ -1,7 +1,7 @@
 """QIL's observation encoder and action decoder (the paper's pi_theta, Eq. 10).
 
-Observation tokens [prior, (state), (env_state), (previous action), (image feature-map pixels)] go through
-LeRobot's ACT transformer encoder. The decoder's queries cross-attend over [latent, *encoder outputs], where the latent
+Observation tokens [prior, (state), (env_state), (image feature-map pixels)] go through LeRobot's ACT
+transformer encoder. The decoder's queries cross-attend over [latent, *encoder outputs], where the latent
 token is the projection of [z_q || style] (Eq. 11). Unlike ACT, the latent is not an encoder input: the
 observation encoding does not depend on it, so the prior head (on the `prior` token's output) predicts the
 code from the observation alone, in the same pass.
@@ -37,10 +37,7 @@ class QILTransformer(nn.Module):
             self.robot_state_input_proj = nn.Linear(config.robot_state_feature.shape[0], dim)
         if config.env_state_feature:
             self.env_state_input_proj = nn.Linear(config.env_state_feature.shape[0], dim)
-        if config.previous_action_input:
-            self.previous_action_input_proj = nn.Linear(config.action_feature.shape[0], dim)
         n_1d_tokens = 1 + bool(config.robot_state_feature) + bool(config.env_state_feature)
-        n_1d_tokens += config.previous_action_input
         self.prior_token = nn.Embedding(1, dim)
         self.feature_pos_embed_1d = nn.Embedding(n_1d_tokens, dim)
         self.encoder = ACTEncoder(config)
@@ -58,13 +55,10 @@ class QILTransformer(nn.Module):
             if p.dim() > 1:
                 nn.init.xavier_uniform_(p)  # as ACT's original code
 
-    def encode_observation(
-        self, batch: dict[str, Tensor], images: list[Tensor], previous_action: Tensor | None = None
-    ) -> tuple[Tensor, Tensor]:
+    def encode_observation(self, batch: dict[str, Tensor], images: list[Tensor]) -> tuple[Tensor, Tensor]:
         """Returns the encoder output (S, B, D) and its positional embedding (S, 1, D).
 
-        images: one (B, 3, H, W) tensor per camera; state / env_state: (B, d) when configured;
-        previous_action: (B, A), given exactly when `config.previous_action_input`.
+        images: one (B, 3, H, W) tensor per camera; state / env_state: (B, d) when configured.
         """
         batch_size = (images[0] if images else batch[OBS_ENV_STATE]).shape[0]
         tokens = [einops.repeat(self.prior_token.weight, "1 d -> b d", b=batch_size)]  # each (B, D)
@@ -72,8 +66,6 @@ class QILTransformer(nn.Module):
             tokens.append(self.robot_state_input_proj(batch[OBS_STATE]))
         if self.config.env_state_feature:
             tokens.append(self.env_state_input_proj(batch[OBS_ENV_STATE]))
-        if self.config.previous_action_input:
-            tokens.append(self.previous_action_input_proj(previous_action))
         tokens = torch.stack(tokens)  # (n_1d, B, D)
         pos = self.feature_pos_embed_1d.weight.unsqueeze(1)  # (n_1d, 1, D)
         for img in images:

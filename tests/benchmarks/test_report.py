@@ -190,7 +190,7 @@ def test_compare_profiles_sets_a_profile_beside_another_ones_checkpoints_at_a_st
     bench, compare = import_module("run_benchmark"), import_module("compare_profiles")
     monkeypatch.setattr(bench, "HERE", tmp_path)
     long = replace(bench.PROFILES["cpu-ring-lift-verified"], name="long", train_seeds=(1, 2))
-    short = replace(long, name="short", steps=4000, qil_args=(*long.qil_args, "--policy.previous_action_input=true"))
+    short = replace(long, name="short", steps=4000, qil_args=(*long.qil_args, "--policy.kl_weight=1"))
     for profile in (long, short):
         monkeypatch.setitem(compare.PROFILES, profile.name, profile)
     for seed in (1, 2):  # long's runs at 12000 steps stack 30 episodes, its 4000-step checkpoints 10

@@ -8,7 +8,7 @@ import textwrap
 
 import pytest
 
-from tests.conftest import TINY_POLICY_ARGS, run_cli
+from tests.conftest import run_cli
 
 LOAD_AND_ACT = textwrap.dedent(
     """
@@ -83,39 +83,3 @@ def test_checkpoint_loads_in_a_fresh_process_and_acts(trained_checkpoint, tiny_d
     assert result.returncode == 0, result.stderr[-4000:]
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report == {"cls": "QILPolicy", "shape": [7, 1, 8], "finite": True, "source": source}
-
-
-@pytest.mark.slow
-def test_previous_action_input_trains_on_the_dataset_and_acts_from_the_checkpoint(tiny_dataset, tmp_path):
-    """lerobot-train loads the frame before each chunk (the forward refuses a chunk without it), and the
-    checkpoint keeps the input, so a fresh process acts with it."""
-    out = tmp_path / "run"
-    run_cli(
-        [
-            "lerobot-train",
-            "--policy.type=qil",
-            *TINY_POLICY_ARGS,
-            "--policy.previous_action_input=true",
-            "--dataset.repo_id=local/qil_tiny",
-            f"--dataset.root={tiny_dataset}",
-            f"--output_dir={out}",
-            "--steps=4",
-            "--batch_size=4",
-            "--save_freq=4",
-            "--num_workers=0",
-            "--env_eval_freq=0",
-            "--wandb.enable=false",
-        ],
-        cwd=tmp_path,
-    )
-    checkpoint = out / "checkpoints" / "last" / "pretrained_model"
-    assert json.loads((checkpoint / "config.json").read_text())["previous_action_input"] is True
-    result = subprocess.run(
-        [sys.executable, "-c", LOAD_AND_ACT, str(checkpoint), str(tiny_dataset), "prior"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stderr[-4000:]
-    report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report == {"cls": "QILPolicy", "shape": [7, 1, 8], "finite": True, "source": "prior"}
