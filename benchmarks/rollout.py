@@ -43,6 +43,17 @@ def ensembled_overrides(checkpoint: str) -> dict:
     return overrides
 
 
+def checkpoint_env_config(checkpoint: str, task: str, sort_distractors: bool = False) -> PandaEnvConfig:
+    """The state env `task` a checkpoint was trained for: its object offsets and its action space."""
+    return PandaEnvConfig(
+        task=task,
+        obs_type="state",
+        **checkpoint_offsets(checkpoint, task),
+        action_type=checkpoint_action_type(checkpoint),
+        sort_distractors=sort_distractors,
+    )
+
+
 def roll_out_sets(
     checkpoint: str,
     task: str,
@@ -56,13 +67,7 @@ def roll_out_sets(
     `episode(policy, pre, post, env, seed)` for every seed of every set; `env_task` swaps in a variant
     of `task`'s scene (the same observations and actions as the checkpoint was trained on). The env's
     `sort_distractors` leaves the observation's shape as it is, so the caller says whether it was on."""
-    env_cfg = PandaEnvConfig(
-        task=task,
-        obs_type="state",
-        **checkpoint_offsets(checkpoint, task),
-        action_type=checkpoint_action_type(checkpoint),
-        sort_distractors=sort_distractors,
-    )
+    env_cfg = checkpoint_env_config(checkpoint, task, sort_distractors)
     policy, pre, post = load_checkpoint(checkpoint, {"device": "cpu", **(overrides or {})}, env_cfg=env_cfg)
     env = gym.make(f"lerobot_env_panda/{task}", task=env_task or task, **env_cfg.gym_kwargs)
     try:

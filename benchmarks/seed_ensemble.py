@@ -17,11 +17,10 @@ import json
 
 import gymnasium as gym
 import torch
-from lerobot_env_panda.configs import PandaEnvConfig
-from measure import checkpoint_offsets, load_checkpoint
+from measure import load_checkpoint
 from profiles import PROFILES
 from report import discordant
-from rollout import ensembled_overrides, steps
+from rollout import checkpoint_env_config, ensembled_overrides, steps
 from run_benchmark import HERE, machine
 from tqdm import tqdm
 
@@ -55,10 +54,10 @@ def main() -> None:
     args = parser.parse_args()
     if len(args.checkpoint) < 2:
         parser.error("an ensemble needs two checkpoints or more")
-    offsets = {json.dumps(checkpoint_offsets(c, args.task)) for c in args.checkpoint}
-    if len(offsets) > 1:
-        parser.error(f"the checkpoints were trained on different observations: {sorted(offsets)}")
-    env_cfg = PandaEnvConfig(task=args.task, obs_type="state", **checkpoint_offsets(args.checkpoint[0], args.task))
+    envs = {json.dumps(checkpoint_env_config(c, args.task).gym_kwargs, sort_keys=True) for c in args.checkpoint}
+    if len(envs) > 1:
+        parser.error(f"the checkpoints were trained on different observations or actions: {sorted(envs)}")
+    env_cfg = checkpoint_env_config(args.checkpoint[0], args.task)
     members = [
         load_checkpoint(c, {"device": "cpu", **ensembled_overrides(c)}, env_cfg=env_cfg) for c in args.checkpoint
     ]
@@ -72,13 +71,14 @@ def main() -> None:
     finally:
         env.close()
     first = next(iter(episodes["ensemble"][0]["subtasks"]))
+    together = [e["success"] for e in episodes["ensemble"]]
     rows = []
     for name, eps in episodes.items():
         success = [e["success"] for e in eps]
         row = {"run": name, "success_pct": 100 * sum(success) / len(eps)}
         row[f"{first}_pct"] = 100 * sum(e["subtasks"][first] for e in eps) / len(eps)
         if name != "ensemble":
-            row["only_ensemble_only_this_p"] = discordant([e["success"] for e in episodes["ensemble"]], success)
+            row["only_ensemble_only_this_p"] = discordant(together, success)
         rows.append(row)
     out = HERE / "results" / f"seed_ensemble_{args.name}"
     payload = {"task": args.task, "checkpoints": args.checkpoint, "machine": machine(), "rows": rows}
@@ -86,10 +86,11 @@ def main() -> None:
     lines = [
         f"### {args.task}: {len(members)} training seeds' checkpoints alone and averaged, {args.episodes} episodes",
         "",
+        *(f"Checkpoint {i + 1}: `{c}`." for i, c in enumerate(args.checkpoint)),
+        "",
         f"| run | success % | {first} % | episodes only the ensemble / only this run succeeds on (McNemar p) |",
         "|---|---|---|---|",
     ]
-    lines[1:1] = ["", *(f"Checkpoint {i + 1}: `{c}`." for i, c in enumerate(args.checkpoint))]
     for row in rows:
         versus = row.get("only_ensemble_only_this_p")
         paired = "-" if versus is None else f"{versus[0]} / {versus[1]} ({versus[2]:.2g})"
