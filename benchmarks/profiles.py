@@ -561,6 +561,20 @@ PROFILES = {
     "cpu-ring-lift-verified": replace(
         _RING_4K_LIFT, name="cpu-ring-lift-verified", steps=12000, train_seeds=(1, 2, 3), verify_copies=True
     ),
+    # `cpu-ring-lift-verified` at 4000 steps with chunks of 10 actions instead of 20 (5 executed open loop in
+    # the chunked variant). Ensembled, the executed action averages the chunks of the last `chunk_size` steps
+    # almost equally (coeff 0.01), so a correction seen over the peg reaches the arm about half a chunk late;
+    # RingInsertion's stuck rings come down beside the peg without re-centring. Does a shorter window insert
+    # more? Baseline: the same profile's 4000-step checkpoints (`cpu-ring-lift-verified@4000`).
+    "cpu-4k-ring-lift-verified-chunk10": replace(
+        _RING_4K_LIFT,
+        name="cpu-4k-ring-lift-verified-chunk10",
+        verify_copies=True,
+        shared_args=_replace_args(
+            _RING_4K_LIFT.shared_args,
+            {"--policy.chunk_size=20": "--policy.chunk_size=10", "--policy.n_action_steps=10": "--policy.n_action_steps=5"},
+        ),
+    ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured
