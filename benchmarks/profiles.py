@@ -226,6 +226,15 @@ def _with_shared_arg(base: Profile, old: str, new: str, **fields) -> Profile:
     return replace(base, shared_args=_replace_arg(base.shared_args, old, new), **fields)
 
 
+def _with_chunk(base: Profile, chunk: int, **fields) -> Profile:
+    """`base` on verified moved copies with chunks of `chunk` actions, half of them executed open loop when chunked."""
+    swaps = {
+        "--policy.chunk_size=20": f"--policy.chunk_size={chunk}",
+        "--policy.n_action_steps=10": f"--policy.n_action_steps={chunk // 2}",
+    }
+    return replace(base, shared_args=_replace_args(base.shared_args, swaps), verify_copies=True, **fields)
+
+
 _NO_DROPOUT = ("--policy.dropout=0.1", "--policy.dropout=0")  # (old, new) for _with_shared_arg: ACT's dropout off
 # ACT's preset optimizer (AdamW, lr 3e-4 here, weight decay 1e-4, clip 10) with LeRobot's cosine decay to 0
 # after 100 warm-up steps in place of its constant rate.
@@ -566,15 +575,11 @@ PROFILES = {
     # almost equally (coeff 0.01), so a correction seen over the peg reaches the arm about half a chunk late;
     # RingInsertion's stuck rings come down beside the peg without re-centring. Does a shorter window insert
     # more? Baseline: the same profile's 4000-step checkpoints (`cpu-ring-lift-verified@4000`).
-    "cpu-4k-ring-lift-verified-chunk10": replace(
-        _RING_4K_LIFT,
-        name="cpu-4k-ring-lift-verified-chunk10",
-        verify_copies=True,
-        shared_args=_replace_args(
-            _RING_4K_LIFT.shared_args,
-            {"--policy.chunk_size=20": "--policy.chunk_size=10", "--policy.n_action_steps=10": "--policy.n_action_steps=5"},
-        ),
+    "cpu-4k-ring-lift-verified-chunk10": _with_chunk(
+        _RING_4K_LIFT, 10, name="cpu-4k-ring-lift-verified-chunk10", train_seeds=(1,)
     ),
+    # The same with chunks of 40 (2 s, the ACT paper's horizon; 20 executed open loop in the chunked variant).
+    "cpu-4k-ring-lift-verified-chunk40": _with_chunk(_RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40"),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured
