@@ -574,11 +574,13 @@ PROFILES = {
     # the chunked variant). Ensembled, the executed action averages the chunks of the last `chunk_size` steps
     # almost equally (coeff 0.01), so a correction seen over the peg reaches the arm about half a chunk late;
     # RingInsertion's stuck rings come down beside the peg without re-centring. Does a shorter window insert
-    # more? Baseline: the same profile's 4000-step checkpoints (`cpu-ring-lift-verified@4000`).
+    # more? Baseline: the same profile's 4000-step checkpoints (`cpu-ring-lift-verified@4000`). Measured (QIL
+    # seed 1; seeds 2, 3 not run after it): inserted 14% against 58% (0 / 22 episodes), ring picked 76 vs 94%: no.
     "cpu-4k-ring-lift-verified-chunk10": _with_chunk(
         _RING_4K_LIFT, 10, name="cpu-4k-ring-lift-verified-chunk10", train_seeds=(1,)
     ),
     # The same with chunks of 40 (2 s, the ACT paper's horizon; 20 executed open loop in the chunked variant).
+    # Measured (QIL seeds 1, 2): inserted 54, 72% against 58, 30% (9 / 11, 25 / 4 episodes), ring picked 82, 92%.
     "cpu-4k-ring-lift-verified-chunk40": _with_chunk(_RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40"),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
