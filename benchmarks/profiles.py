@@ -580,7 +580,8 @@ PROFILES = {
         _RING_4K_LIFT, 10, name="cpu-4k-ring-lift-verified-chunk10", train_seeds=(1,)
     ),
     # The same with chunks of 40 (2 s, the ACT paper's horizon; 20 executed open loop in the chunked variant).
-    # Measured (QIL seeds 1, 2): inserted 54, 72% against 58, 30% (9 / 11, 25 / 4 episodes), ring picked 82, 92%.
+    # Measured (QIL seeds 1-3): inserted 54, 72, 36% against 58, 30, 30% (44 / 22 episodes pooled, p 0.009), ring
+    # picked 82, 92, 74%.
     "cpu-4k-ring-lift-verified-chunk40": _with_chunk(_RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40"),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
