@@ -227,12 +227,12 @@ def _with_shared_arg(base: Profile, old: str, new: str, **fields) -> Profile:
 
 
 def _with_chunk(base: Profile, chunk: int, **fields) -> Profile:
-    """`base` on verified moved copies with chunks of `chunk` actions, half of them executed open loop when chunked."""
+    """`base` with chunks of `chunk` actions, half of them executed open loop when chunked, and `fields` replaced."""
     swaps = {
         "--policy.chunk_size=20": f"--policy.chunk_size={chunk}",
         "--policy.n_action_steps=10": f"--policy.n_action_steps={chunk // 2}",
     }
-    return replace(base, shared_args=_replace_args(base.shared_args, swaps), verify_copies=True, **fields)
+    return replace(base, shared_args=_replace_args(base.shared_args, swaps), **fields)
 
 
 _NO_DROPOUT = ("--policy.dropout=0.1", "--policy.dropout=0")  # (old, new) for _with_shared_arg: ACT's dropout off
@@ -577,12 +577,14 @@ PROFILES = {
     # more? Baseline: the same profile's 4000-step checkpoints (`cpu-ring-lift-verified@4000`). Measured (QIL
     # seed 1; seeds 2, 3 not run after it): inserted 14% against 58% (0 / 22 episodes), ring picked 76 vs 94%: no.
     "cpu-4k-ring-lift-verified-chunk10": _with_chunk(
-        _RING_4K_LIFT, 10, name="cpu-4k-ring-lift-verified-chunk10", train_seeds=(1,)
+        _RING_4K_LIFT, 10, name="cpu-4k-ring-lift-verified-chunk10", verify_copies=True, train_seeds=(1,)
     ),
     # The same with chunks of 40 (2 s, the ACT paper's horizon; 20 executed open loop in the chunked variant).
     # Measured (QIL seeds 1-3): inserted 54, 72, 36% against 58, 30, 30% (44 / 22 episodes pooled, p 0.009), ring
     # picked 82, 92, 74%.
-    "cpu-4k-ring-lift-verified-chunk40": _with_chunk(_RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40"),
+    "cpu-4k-ring-lift-verified-chunk40": _with_chunk(
+        _RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40", verify_copies=True
+    ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an
     # interpolation between too few layouts; do more layouts shrink it and lift the insertion? Measured

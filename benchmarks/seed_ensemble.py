@@ -54,10 +54,10 @@ def main() -> None:
     args = parser.parse_args()
     if len(args.checkpoint) < 2:
         parser.error("an ensemble needs two checkpoints or more")
-    envs = {json.dumps(checkpoint_env_config(c, args.task).gym_kwargs, sort_keys=True) for c in args.checkpoint}
+    env_cfg, *others = (checkpoint_env_config(c, args.task) for c in args.checkpoint)
+    envs = {json.dumps(cfg.gym_kwargs, sort_keys=True) for cfg in (env_cfg, *others)}
     if len(envs) > 1:
         parser.error(f"the checkpoints were trained on different observations or actions: {sorted(envs)}")
-    env_cfg = checkpoint_env_config(args.checkpoint[0], args.task)
     members = [
         load_checkpoint(c, {"device": "cpu", **ensembled_overrides(c)}, env_cfg=env_cfg) for c in args.checkpoint
     ]
