@@ -123,14 +123,16 @@ def train_log(out_dir: Path) -> Path:
 def lerobot_train(args: list[str], out_dir: Path, resume: bool = False) -> dict:
     """Run lerobot-train with `--log_freq=1` and return params, median step time and peak RSS.
 
-    With `resume` and a checkpoint in `out_dir` (a run stopped part way), LeRobot's own resume continues
-    from the last one with its saved config (`args` are not used then) and the log grows, so the step-time
+    With `resume` and a checkpoint in `out_dir` (a run stopped part way, or a copy of a shorter run), LeRobot's
+    own resume continues from the last one with its saved config (of `args` only `--steps` and `--save_freq`
+    apply then, so a copy trains on to more steps) into `out_dir`, and the log grows, so the step-time
     median covers every step run (one repeated after the last checkpoint counts twice); wall time and peak
     RSS are those of the resumed part (`resumed` says so)."""
     log_path = train_log(out_dir)
     last = last_checkpoint(out_dir) if resume else None
     if resumed := last is not None:
         cmd = [str(BIN / "lerobot-train"), f"--config_path={last / 'train_config.json'}", "--resume=true"]
+        cmd += [a for a in args if a.startswith(("--steps=", "--save_freq="))] + [f"--output_dir={out_dir}"]
     else:
         cmd = [str(BIN / "lerobot-train"), *args, f"--output_dir={out_dir}", "--log_freq=1", "--wandb.enable=false"]
     stats = run_tracked(cmd, log_path, append=resumed)

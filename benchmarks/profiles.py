@@ -71,6 +71,10 @@ class Profile:
     # a profile that differs from this one only in name, QIL's arguments, training seeds and more tasks:
     # ACT's runs live in its run directory (same ACT arguments, checked), so they are trained once for both
     act_from: str | None = None
+    # a profile that differs from this one only in name, training seeds and fewer steps: each run starts as a
+    # copy of that profile's run of the same (task, policy, seed), LeRobot's resume trains it on from its last
+    # checkpoint to `steps`, on that profile's data (so its first steps are that run's, not a rerun of them)
+    continues: str | None = None
 
     def __post_init__(self) -> None:
         if self.fine_offsets and not self.object_offsets:
@@ -104,6 +108,8 @@ class Profile:
             raise ValueError(f"profile {self.name!r}: `retry_segments` joins RingInsertion state data")
         if self.retry_unstick_mm and not self.retry_segments:
             raise ValueError(f"profile {self.name!r}: `retry_unstick_mm` shapes `retry_segments`, which it lacks")
+        if self.continues and any(a.startswith("--scheduler.") for a in self.shared_args):
+            raise ValueError(f"profile {self.name!r}: `continues` resumes a constant learning rate, not a schedule")
         if self.placing_copies and (self.recovery_from or self.distractor_copies or self.obs_type != "state"):
             raise ValueError(
                 f"profile {self.name!r}: `placing_copies` copies state demos, without recoveries or distractor copies"
@@ -584,6 +590,16 @@ PROFILES = {
     # picked 82, 92, 74%.
     "cpu-4k-ring-lift-verified-chunk40": _with_chunk(
         _RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40", verify_copies=True
+    ),
+    # That profile trained on to 12000 steps, each run from its 4000-step checkpoint: does the lead over chunks of
+    # 20 hold at the budget where they reach 55 +- 13% (`cpu-ring-lift-verified`)?
+    "cpu-ring-lift-verified-chunk40": _with_chunk(
+        _RING_4K_LIFT,
+        40,
+        name="cpu-ring-lift-verified-chunk40",
+        verify_copies=True,
+        steps=12000,
+        continues="cpu-4k-ring-lift-verified-chunk40",
     ),
     # `cpu-ring-warp` with 12 moved copies of each demo (390 layouts) instead of 4: the aim over the peg is off
     # by a steady amount per layout (correction_gain: 3-9 mm at 4000 steps, 2.9-3.5 mm at 12000), the sign of an

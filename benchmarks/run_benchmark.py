@@ -21,7 +21,15 @@ from functools import partial
 from pathlib import Path
 
 import psutil
-from measure import ENV, last_checkpoint, lerobot_eval, lerobot_train, record_expert_demos, select_action_latency
+from measure import (
+    ENV,
+    last_checkpoint,
+    lerobot_eval,
+    lerobot_train,
+    record_expert_demos,
+    select_action_latency,
+    train_log,
+)
 from profiles import PROFILES, Profile
 from report import write_report
 
@@ -31,8 +39,9 @@ QIL_MODES = ("prior", "recent_actions")  # both evaluated from every QIL checkpo
 
 
 def data_root(profile: Profile, task: str) -> Path:
-    """Where the profile's demos of `task` live (its other datasets sit beside them)."""
-    return HERE / "runs" / profile.name / "data" / task.lower().replace("-", "_")
+    """Where the profile's demos of `task` live (its other datasets sit beside them): those of the profile it
+    continues, if it names one, whose runs' saved configs point there."""
+    return HERE / "runs" / (profile.continues or profile.name) / "data" / task.lower().replace("-", "_")
 
 
 def record_demos(profile: Profile, task: str) -> Path:
@@ -181,7 +190,28 @@ def train(profile: Profile, task: str, policy: str, seed: int, data: Path) -> di
     evaluations, so an interrupted evaluation keeps the training, and an interrupted training continues
     from its last checkpoint (`Profile.save_freq`)."""
     out = run_path(profile, task, policy, seed) / "train"
+    if profile.continues and not out.exists():
+        copy_continued_run(profile, task, policy, seed, out)
     return cached(out.with_suffix(".json"), partial(train_one, profile, policy, seed, data, out, resume=True))
+
+
+def copy_continued_run(profile: Profile, task: str, policy: str, seed: int, out: Path) -> None:
+    """Copy the training run `profile` continues (`Profile.continues`, checked) into `out`, with its log, so
+    that resuming it there trains on to `profile.steps`; the source run is left as it was."""
+    source = PROFILES[profile.continues]
+    if not differs_only_in(profile, source, "name", "train_seeds", "steps", "continues") or source.continues:
+        sys.exit(f"profile {source.name!r} differs from {profile.name!r} in more than steps and seeds: not continued")
+    if source.steps >= profile.steps:
+        sys.exit(f"profile {profile.name!r} continues {source.name!r} from {source.steps} steps to {profile.steps}")
+    source_out = run_path(source, task, policy, seed) / "train"
+    if not source_out.with_suffix(".json").is_file():
+        sys.exit(
+            f"profile {profile.name!r} continues {source.name!r}'s {policy} seed {seed}, which is not trained: "
+            f"run_benchmark.py --profile {source.name} --policies {policy} --seeds {seed}"
+        )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(train_log(source_out), train_log(out))
+    shutil.copytree(source_out, out, symlinks=True)  # `checkpoints/last` stays a link to the copy's last
 
 
 def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides: dict) -> dict:

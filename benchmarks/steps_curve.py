@@ -10,7 +10,7 @@ evaluation seeds in two ways: `chunks` (each chunk's `n_action_steps` executed o
 coefficient 0.01). QIL runs at its default `latent_source`. Each evaluation is cached beside its run
 (`benchmarks/runs/<profile>/<task>/<policy>_seed<seed>/curve/`), so an interrupted run resumes; results
 go to `benchmarks/results/steps_curve_<profile>_<task>.{json,md,png}` (`..._seed<seed>` for a training seed other
-than the profile's first).
+than the profile's first), keeping the rows of the policies and executions not evaluated this time.
 """
 
 import argparse
@@ -57,6 +57,16 @@ def curve(profile, task: str, policy: str, seed: int, data: Path, variants: list
             pct, se = _rate([cached(out.with_suffix(".json"), run)["success"]], bool)  # one run: binomial s.e.
             points.append({"policy": policy, "variant": variant, "step": step, "success_pct": pct, "se_pct": se})
     return points
+
+
+def merged(path: Path, points: list[dict]) -> list[dict]:
+    """`points` with those already in `path` of the (policy, execution) pairs they lack, so that a run of one
+    policy keeps the other's rows; in policy, execution and step order."""
+    fresh = {(p["policy"], p["variant"]) for p in points}
+    kept = json.loads(path.read_text())["points"] if path.is_file() else []
+    kept = [p for p in kept if (p["policy"], p["variant"]) not in fresh]
+    order = {"policy": list(POLICIES), "variant": list(VARIANTS)}
+    return sorted(kept + points, key=lambda p: (*(order[k].index(p[k]) for k in order), p["step"]))
 
 
 def markdown(profile, task: str, seed: int, points: list[dict], machine_info: dict) -> str:
@@ -124,6 +134,7 @@ def main() -> None:
     suffix = "" if seed == profile.train_seeds[0] else f"_seed{seed}"  # the first seed's files keep their names
     out = HERE / "results" / f"steps_curve_{profile.name}_{args.task}{suffix}"
     info = machine()
+    points = merged(out.with_suffix(".json"), points)
     out.with_suffix(".json").write_text(json.dumps({"machine": info, "points": points}, indent=1))
     out.with_suffix(".md").write_text(markdown(profile, args.task, seed, points, info))
     figure(points, out.with_suffix(".png"), f"{args.task}, {profile.name} profile, training seed {seed}")
