@@ -587,7 +587,8 @@ PROFILES = {
     ),
     # The same with chunks of 40 (2 s, the ACT paper's horizon; 20 executed open loop in the chunked variant).
     # Measured (QIL seeds 1-3): inserted 54, 72, 36% against 58, 30, 30% (44 / 22 episodes pooled, p 0.009), ring
-    # picked 82, 92, 74%.
+    # picked 82, 92, 74%. ACT: 54, 50, 56% against 50, 74, 46% (19 / 24, p 0.54), picked 80, 76, 76%: QIL gains
+    # from the longer chunk and ACT does not; at chunk 40 the two are level (25 / 24 episodes).
     "cpu-4k-ring-lift-verified-chunk40": _with_chunk(
         _RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40", verify_copies=True
     ),
