@@ -593,7 +593,9 @@ PROFILES = {
         _RING_4K_LIFT, 40, name="cpu-4k-ring-lift-verified-chunk40", verify_copies=True
     ),
     # That profile trained on to 12000 steps, each run from its 4000-step checkpoint: does the lead over chunks of
-    # 20 hold at the budget where they reach 55 +- 13% (`cpu-ring-lift-verified`)?
+    # 20 hold at the budget where they reach 55 +- 13% (`cpu-ring-lift-verified`)? Measured (QIL seed 1):
+    # inserted 54 / 72 / 78% at 4000 / 8000 / 12000 steps against 58 / 46 / 44 (22 / 5 episodes at 12000,
+    # p 0.0015), ring picked 98%. Seeds 2, 3 and ACT not run yet.
     "cpu-ring-lift-verified-chunk40": _with_chunk(
         _RING_4K_LIFT,
         40,
