@@ -107,7 +107,7 @@ def figure(points: list[dict], path: Path, title: str) -> None:
     ax.set_xlabel("training steps")
     ax.set_ylabel("success %")
     ax.set_ylim(0, 100)
-    ax.set_title(title)
+    ax.set_title(title, fontsize=9)  # long profile names overflow the default size
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
