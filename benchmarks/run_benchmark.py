@@ -202,16 +202,18 @@ def copy_continued_run(profile: Profile, task: str, policy: str, seed: int, out:
     if not differs_only_in(profile, source, "name", "train_seeds", "steps", "continues") or source.continues:
         sys.exit(f"profile {source.name!r} differs from {profile.name!r} in more than steps and seeds: not continued")
     if source.steps >= profile.steps:
-        sys.exit(f"profile {profile.name!r} continues {source.name!r} from {source.steps} steps to {profile.steps}")
+        sys.exit(f"profile {profile.name!r} must train more than {source.name!r}'s {source.steps} steps to continue it")
     source_out = run_path(source, task, policy, seed) / "train"
     if not source_out.with_suffix(".json").is_file():
         sys.exit(
             f"profile {profile.name!r} continues {source.name!r}'s {policy} seed {seed}, which is not trained: "
             f"run_benchmark.py --profile {source.name} --policies {policy} --seeds {seed}"
         )
-    out.parent.mkdir(parents=True, exist_ok=True)
+    partial_copy = out.with_name(out.name + ".partial")  # renamed when whole: an interrupted copy is redone
+    shutil.rmtree(partial_copy, ignore_errors=True)
+    shutil.copytree(source_out, partial_copy, symlinks=True)  # `checkpoints/last` stays a link to the copy's last
     shutil.copy2(train_log(source_out), train_log(out))
-    shutil.copytree(source_out, out, symlinks=True)  # `checkpoints/last` stays a link to the copy's last
+    partial_copy.rename(out)
 
 
 def evaluate(profile: Profile, task: str, checkpoint: Path, out: Path, overrides: dict) -> dict:

@@ -32,10 +32,14 @@ def test_a_continued_run_resumes_a_copy_to_its_steps_and_leaves_the_source_as_it
     before = {p: p.read_bytes() for p in source.parent.rglob("*") if p.is_file()}
     commands = []
     monkeypatch.setattr(measure, "run_tracked", lambda cmd, log, append: commands.append(cmd) or {})
+    out = run_benchmark.run_path(LONG, TASK, "qil", 1) / "train"
+    interrupted = out.with_name("train.partial")  # a copy cut short before: redone, not resumed
+    interrupted.mkdir(parents=True)
+    (interrupted / "stale").write_text("")
 
     run_benchmark.train(LONG, TASK, "qil", 1, run_benchmark.data_root(LONG, TASK))
 
-    out = run_benchmark.run_path(LONG, TASK, "qil", 1) / "train"
+    assert not interrupted.exists() and not (out / "stale").exists()
     (cmd,) = commands
     assert f"--config_path={out}/checkpoints/last/pretrained_model/train_config.json" in cmd
     assert {"--resume=true", f"--steps={LONG.steps}", f"--output_dir={out}"} <= set(cmd)
