@@ -54,10 +54,11 @@ def main() -> None:
     args = parser.parse_args()
     if len(args.checkpoint) < 2:
         parser.error("an ensemble needs two checkpoints or more")
-    env_cfg, *others = (checkpoint_env_config(c, args.task) for c in args.checkpoint)
-    envs = {json.dumps(cfg.gym_kwargs, sort_keys=True) for cfg in (env_cfg, *others)}
+    env_cfgs = [checkpoint_env_config(c, args.task) for c in args.checkpoint]
+    envs = {json.dumps(cfg.gym_kwargs, sort_keys=True) for cfg in env_cfgs}
     if len(envs) > 1:
         parser.error(f"the checkpoints were trained on different observations or actions: {sorted(envs)}")
+    env_cfg = env_cfgs[0]  # the same for every member (checked above)
     members = [
         load_checkpoint(c, {"device": "cpu", **ensembled_overrides(c)}, env_cfg=env_cfg) for c in args.checkpoint
     ]

@@ -2,6 +2,7 @@
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import measure
 import pytest
@@ -13,7 +14,7 @@ SHORT = PROFILES[LONG.continues]
 TASK = "RingInsertion-v0"
 
 
-def _trained_short_run(here) -> run_benchmark.Path:
+def _trained_short_run() -> Path:
     """A finished 4000-step run of SHORT's QIL seed 1, as lerobot-train and run_benchmark leave it."""
     out = run_benchmark.run_path(SHORT, TASK, "qil", 1) / "train"
     model = out / "checkpoints" / "004000" / "pretrained_model"
@@ -28,7 +29,7 @@ def _trained_short_run(here) -> run_benchmark.Path:
 
 def test_a_continued_run_resumes_a_copy_to_its_steps_and_leaves_the_source_as_it_was(tmp_path, monkeypatch):
     monkeypatch.setattr(run_benchmark, "HERE", tmp_path)
-    source = _trained_short_run(tmp_path)
+    source = _trained_short_run()
     before = {p: p.read_bytes() for p in source.parent.rglob("*") if p.is_file()}
     commands = []
     monkeypatch.setattr(measure, "run_tracked", lambda cmd, log, append: commands.append(cmd) or {})
@@ -61,7 +62,7 @@ def test_continuing_a_profile_that_differs_in_more_than_steps_or_is_not_shorter_
     tmp_path, monkeypatch, field, value
 ):
     monkeypatch.setattr(run_benchmark, "HERE", tmp_path)
-    _trained_short_run(tmp_path)
+    _trained_short_run()
     with pytest.raises(SystemExit, match=SHORT.name):
         run_benchmark.train(replace(LONG, **{field: value}), TASK, "qil", 1, tmp_path)
 
